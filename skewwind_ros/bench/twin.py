@@ -4,6 +4,11 @@ the live sample -> response latency (p50/p99), on the default bridge at 20 Hz.
 Baseline measured in the same run: the node pipeline with one sample per message (``block_size 1``, the
 straightforward per-step design) against the batched pipeline (``block_size 20``/``100``). The machine is
 shared: absolute timings are noisy; quote ratios and medians.
+
+Live latency is printed with the machine's own floor measured in the same run (``_stalls``): the wake-up
+lateness of a plain 20 Hz sleep loop, the latency of one bare rclpy hop at 20 Hz, and, during each live
+run, the CPU stalls seen by a real-time monitor on every CPU (``touched_pct``: samples whose interval a stall
+overlapped; ``p99_untouched_ms``: the p99 of the others).
 """
 
 from __future__ import annotations
@@ -57,6 +62,87 @@ def composed(cfg_path: Path, sim_s: float) -> dict:
             "lat_p99_ms": 1e3 * np.percentile(lat, 99)}
 
 
+_HOP_CHILD = """
+import sys, time, numpy as np, rclpy
+from skewwind_ros import msgs
+from skewwind_ros.msgs import PointCloud2
+from skewwind_ros.nodes import qos
+from skewwind_ros.nodes.runtime import spin, StopFlag
+rclpy.init(); node = rclpy.create_node("bench_hop_sink"); rec = []
+on = lambda m: rec.append((msgs.ns_from_stamp(m.header.stamp) * 1e-9, time.time()))
+node.create_subscription(PointCloud2, "/skewwind_bench/hop", on, qos.RELIABLE)
+end = time.time() + float(sys.argv[2])
+spin([node], StopFlag(), until=lambda: time.time() > end)
+np.save(sys.argv[1], np.array(rec).reshape(-1, 2)); node.destroy_node(); rclpy.shutdown()
+"""
+
+
+def ros_hop_floor(env: dict, duration_s: float, tmp: Path) -> dict:
+    """Latency of one bare rclpy hop (a 200-row element table, reliable, 20 Hz, no work) to a subscriber in
+    another process: the per-hop floor of the node pipeline on this machine."""
+    import subprocess
+
+    import rclpy
+
+    from skewwind_ros import msgs
+    from skewwind_ros.bench._stalls import StallMonitor
+    from skewwind_ros.msgs import PointCloud2
+    from skewwind_ros.nodes import qos
+
+    out = tmp / "hop.npy"
+    child = subprocess.Popen([sys.executable, "-c", _HOP_CHILD, str(out), str(duration_s + 6.0)], env=env)
+    old = {k: os.environ.get(k) for k in ("ROS_DOMAIN_ID", "ROS_AUTOMATIC_DISCOVERY_RANGE")}
+    os.environ.update({k: env[k] for k in old})
+    ctx = rclpy.Context()
+    rclpy.init(context=ctx)
+    try:
+        node = rclpy.create_node("bench_hop_source", context=ctx)
+        pub = node.create_publisher(PointCloud2, "/skewwind_bench/hop", qos.RELIABLE)
+        t_wait = time.monotonic() + 20.0
+        while pub.get_subscription_count() < 1 and time.monotonic() < t_wait:
+            time.sleep(0.05)
+        time.sleep(0.5)
+        fields = msgs.TABLES["/skewwind/wind/elements"].fields
+        tab = np.zeros((1, 200, 6))
+        with StallMonitor() as mon:
+            due = time.monotonic()
+            for _ in range(int(duration_s * 20)):
+                due += 0.05
+                time.sleep(max(0.0, due - time.monotonic()))
+                pub.publish(msgs.table_to_cloud(tab, fields, time.time_ns(), "bridge"))
+            time.sleep(0.3)
+        node.destroy_node()
+    finally:
+        rclpy.shutdown(context=ctx)
+        for k, v in old.items():
+            if v is None:
+                os.environ.pop(k, None)
+            else:
+                os.environ[k] = v
+        try:
+            child.wait(timeout=30)
+        except subprocess.TimeoutExpired:
+            child.kill()
+            child.wait()
+    a = np.load(out) if out.exists() else np.zeros((0, 2))
+    if a.shape[0] < 10:
+        return {"error": f"only {a.shape[0]} hop samples arrived"}
+    return _latency(a[:, 0], a[:, 1], mon)
+
+
+def _latency(stamp_s: np.ndarray, arrival_s: np.ndarray, mon) -> dict:
+    """p50/p99 [ms] of ``arrival - stamp``, with the share of samples a machine stall touched and the p99 of
+    the untouched ones (``_stalls.StallMonitor``)."""
+    lat = 1e3 * (arrival_s - stamp_s)
+    touched = mon.overlaps(stamp_s, arrival_s)
+    r = {"lat_p50_ms": float(np.median(lat)), "lat_p99_ms": float(np.percentile(lat, 99)),
+         "samples": int(lat.size), "touched_pct": 100.0 * float(touched.mean())}
+    if (~touched).sum() >= 10:
+        r["p99_untouched_ms"] = float(np.percentile(lat[~touched], 99))
+    r["stalled_cpu_pct"] = mon.summary()["stalled_pct"]
+    return r
+
+
 def _pipeline(cfg_path: Path, env: dict, mode: str, sim_s: float, aero_mode: str, block: int,
               per_sample: bool, tmp: Path, live_s: float = 0.0, composed: bool = False) -> dict:
     import rclpy
@@ -105,9 +191,13 @@ def _pipeline(cfg_path: Path, env: dict, mode: str, sim_s: float, aero_mode: str
     q = qos.LOCKSTEP if mode == "lockstep" else qos.RELIABLE
     sub = node.create_subscription(PointCloud2, "/skewwind/predicted/sensors", on, q)
     Readiness(node, lambda: sub.get_publisher_count() >= 1)
+    from skewwind_ros.bench._stalls import StallMonitor
+
+    mon = StallMonitor()
     sup.start()
     stop = threading.Event()
     try:
+        mon.__enter__()
         t0 = time.monotonic()
         deadline = t0 + (600.0 if mode == "lockstep" else 120.0 + live_s)
         while time.monotonic() < deadline and not stop.is_set():
@@ -118,6 +208,7 @@ def _pipeline(cfg_path: Path, env: dict, mode: str, sim_s: float, aero_mode: str
             if mode == "live" and arrivals and arrivals[-1][0] - arrivals[0][0] >= live_s:
                 break
     finally:
+        mon.__exit__()
         sup.stop()
         ex.remove_node(node)
         node.destroy_node()
@@ -134,9 +225,8 @@ def _pipeline(cfg_path: Path, env: dict, mode: str, sim_s: float, aero_mode: str
         span = arrivals[-1][0] - arrivals[0][0]
         sim_span = (rows - arrivals[0][2]) * cfg.dt
         return {"rtf": sim_span / span, "wall_s": span, "messages": len(arrivals)}
-    lat = np.array([(t - s * 1e-9) for t, s, _ in arrivals[20:]])  # skip the start-up transient
-    return {"lat_p50_ms": 1e3 * np.median(lat), "lat_p99_ms": 1e3 * np.percentile(lat, 99),
-            "samples": int(lat.size)}
+    a = np.array([(s * 1e-9, t) for t, s, _ in arrivals[20:]]).reshape(-1, 2)  # skip the start-up transient
+    return _latency(a[:, 0], a[:, 1], mon)
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -189,6 +279,10 @@ def main(argv: list[str] | None = None) -> int:
         show("lockstep non-linear (per-step feedback), 4 processes", rnl)
         show("lockstep non-linear, composed ROS (1 process)",
              _pipeline(nl, env, "lockstep", sim_nl, "nonlinear", 0, False, tmp, composed=True))
+        from skewwind_ros.bench._stalls import timer_floor
+
+        show("FLOOR: plain 20 Hz sleep loop, no ROS (wake-up lateness)", timer_floor(min(live_s, 15.0)))
+        show("FLOOR: one bare rclpy hop, 20 Hz, no work", ros_hop_floor(env, live_s, tmp))
         rl = _pipeline(lin, env, "live", sim, "linear", 1, True, tmp, live_s=live_s)
         show("live linear, 4 processes: anemometer sample -> prediction", rl)
         show("live linear, composed ROS (1 process)",
@@ -197,6 +291,8 @@ def main(argv: list[str] | None = None) -> int:
         if r1.get("rtf"):
             print(f"  ratio batched / per-step messages (lockstep linear): {best / r1['rtf']:.1f}x")
         print("  targets: linear lockstep >= 200x, non-linear >= 20x, live p99 <= 10 ms")
+        print("  (touched_pct: live samples a stall of the machine's CPUs overlapped; stalled_cpu_pct: share "
+              "of CPU time stalled)")
     return 0
 
 
