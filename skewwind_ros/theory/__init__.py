@@ -23,7 +23,7 @@ from skewwind_ros.theory.derivatives import (
     scanlan_matrices,
 )
 from skewwind_ros.theory.forces_2d import B_Lnw, axial_forces, forces_2d, forces_2d_Gw, mean_forces_2d
-from skewwind_ros.theory.forces_3d import forces_3d, mean_forces_3d
+from skewwind_ros.theory.forces_3d import Forces3D, forces_3d, mean_forces_3d
 from skewwind_ros.theory.frames import (
     BETA_MARGIN_2D,
     R_X,
@@ -73,6 +73,7 @@ from skewwind_ros.theory.sections import (
 __all__ = [
     "BETA_MARGIN_2D", "COMPONENTS", "FLUTTER_DERIVATIVE_NAMES", "MIRROR_X", "MIRROR_Y", "THETA_MAX",
     "B_Lnw", "CoefficientTable", "CosineRuleCoefficients", "ElementMatrices2D", "ElementMatrices3D",
+    "Forces3D",
     "NormalCoefficients", "R_X", "R_Y", "R_Z", "SkewWindWarning", "T_GwGs", "T_LsGw", "T_LsLnw", "T_LsLw",
     "T_LsLw_partials", "T_LsdLs", "T_LwGw", "aeroelastic_matrices", "axial_forces", "axial_matrices",
     "block6",

@@ -18,7 +18,7 @@ import numpy as np
 from skewwind_ros.theory._checks import as_float, positive, rotation
 from skewwind_ros.theory.frames import T_LsdLs, wind_angles
 
-__all__ = ["forces_3d", "mean_forces_3d"]
+__all__ = ["Forces3D", "forces_3d", "mean_forces_3d"]
 
 
 def _bdiag(B: np.ndarray) -> np.ndarray:
@@ -81,34 +81,65 @@ def forces_3d(coeffs, T_LsGw, U, a_Gw, B, rho=1.25, Delta_Gw=None, Delta_dot_Gw=
     ValueError
         non-finite inputs, wrong shapes, U <= 0, B <= 0, an instantaneous inclination outside the coefficient
         table, or a relative wind along the element z axis (yaw undefined).
+
+    See Also
+    --------
+    Forces3D : the same with the per-element inputs fixed (validated and the mean force computed once), for
+        repeated calls such as a time-stepping loop.
     """
-    T = rotation("T_LsGw", T_LsGw)
-    if T.ndim != 3:
-        raise ValueError(f"T_LsGw: expected shape (E, 3, 3), got {T.shape}")
-    E = T.shape[0]
-    U = positive("U", U)
-    B = positive("B", B)
-    a = as_float("a_Gw", a_Gw, shape_tail=(E, 3))
-    D = None if Delta_Gw is None else as_float("Delta_Gw", Delta_Gw, shape_tail=(E, 6))
-    Dd = None if Delta_dot_Gw is None else as_float("Delta_dot_Gw", Delta_dot_Gw, shape_tail=(E, 6))
-    lead = np.broadcast_shapes(*(x.shape[:-2] for x in (a, D, Dd) if x is not None))
-    n = int(np.prod(lead, dtype=int))
+    return Forces3D(coeffs, T_LsGw, U, B, rho, exact_rotation=exact_rotation)(
+        a_Gw, Delta_Gw, Delta_dot_Gw, buffeting=buffeting)
 
-    def flat(x, k):
-        return None if x is None else np.broadcast_to(x, lead + (E, k)).reshape(n, E, k)
 
-    a2, D2, Dd2 = flat(a, 3), flat(D, 6), flat(Dd, 6)
-    out = np.empty((n, E, 6))
-    Ue = np.broadcast_to(U, (E,))
-    Bd = _bdiag(np.broadcast_to(B, (E,)))
-    step = max(1, _BLOCK // max(E, 1))  # rows per block: keeps the intermediates in cache
-    for lo in range(0, n, step):
-        sl = slice(lo, lo + step)
-        out[sl] = _forces_block(coeffs, T, Ue, Bd, float(rho), a2[sl], None if D2 is None else D2[sl],
-                                None if Dd2 is None else Dd2[sl], exact_rotation)
-    if buffeting:
-        out -= mean_forces_3d(coeffs, T, U, B, rho)
-    return out.reshape(lead + (E, 6))
+class Forces3D:
+    """:func:`forces_3d` for fixed element frames, mean wind speeds and widths (eqs. 34-39, 52-54).
+
+    What does not change from one time step to the next is checked once here (``T_LsGw`` proper rotations,
+    ``U``, ``B`` > 0) and the mean force of eq. 39 is computed once, on the first buffeting call; each call
+    then only checks and processes the per-step inputs. Parameters and errors as :func:`forces_3d`.
+    """
+
+    def __init__(self, coeffs, T_LsGw, U, B, rho=1.25, *, exact_rotation: bool = True):
+        T = rotation("T_LsGw", T_LsGw)
+        if T.ndim != 3:
+            raise ValueError(f"T_LsGw: expected shape (E, 3, 3), got {T.shape}")
+        self.coeffs, self.T, self.E = coeffs, T, T.shape[0]
+        self.U, self.B = positive("U", U), positive("B", B)
+        self.rho, self.exact_rotation = float(rho), bool(exact_rotation)
+        self._Ue = np.broadcast_to(self.U, (self.E,))
+        self._Bd = _bdiag(np.broadcast_to(self.B, (self.E,)))
+        self._mean: np.ndarray | None = None
+
+    @property
+    def mean(self) -> np.ndarray:
+        """Mean force per unit length (E, 6) in Gw (eq. 39)."""
+        if self._mean is None:
+            self._mean = mean_forces_3d(self.coeffs, self.T, self.U, self.B, self.rho)
+        return self._mean
+
+    def __call__(self, a_Gw, Delta_Gw=None, Delta_dot_Gw=None, *, buffeting: bool = True) -> np.ndarray:
+        """Forces (..., E, 6) in Gw for turbulence ``a_Gw`` (..., E, 3) and optional element motion."""
+        E = self.E
+        a = as_float("a_Gw", a_Gw, shape_tail=(E, 3))
+        D = None if Delta_Gw is None else as_float("Delta_Gw", Delta_Gw, shape_tail=(E, 6))
+        Dd = None if Delta_dot_Gw is None else as_float("Delta_dot_Gw", Delta_dot_Gw, shape_tail=(E, 6))
+        lead = np.broadcast_shapes(*(x.shape[:-2] for x in (a, D, Dd) if x is not None))
+        n = int(np.prod(lead, dtype=int))
+
+        def flat(x, k):
+            return None if x is None else np.broadcast_to(x, lead + (E, k)).reshape(n, E, k)
+
+        a2, D2, Dd2 = flat(a, 3), flat(D, 6), flat(Dd, 6)
+        out = np.empty((n, E, 6))
+        step = max(1, _BLOCK // max(E, 1))  # rows per block: keeps the intermediates in cache
+        for lo in range(0, n, step):
+            sl = slice(lo, lo + step)
+            out[sl] = _forces_block(self.coeffs, self.T, self._Ue, self._Bd, self.rho, a2[sl],
+                                    None if D2 is None else D2[sl], None if Dd2 is None else Dd2[sl],
+                                    self.exact_rotation)
+        if buffeting:
+            out -= self.mean
+        return out.reshape(lead + (E, 6))
 
 
 #: samples (element x time step) per internal block of forces_3d

@@ -160,18 +160,21 @@ class LoadStage:
         a = W[..., :3]
         if not self.nonlinear:
             return np.einsum("eac,tec->tea", ae.P, a)
-        from skewwind_ros.theory.forces_3d import forces_3d
+        from skewwind_ros.theory.forces_3d import Forces3D
 
         m = np.zeros((self.layout.n_elements, 12)) if motion is None else motion
-        if getattr(self, "_T6_key", None) is not self.aero:  # Gs -> Gw block matrices, once per mean wind
+        if getattr(self, "_T6_key", None) is not self.aero:
+            # once per mean wind: Gs -> Gw block matrices, and per section group the force model with its
+            # frames, speeds and widths checked and its mean force (eq. 39) computed
             self._T6, self._T6_key = _T6(ae.T_GwGs), self.aero
+            self._f3d = [(Forces3D(c, ae.T_LsGw[idx], ae.U[idx], ae.B[idx]), idx)
+                         for c, idx in zip(ae.coeffs, ae.groups)]
         T6 = self._T6
         D = np.einsum("eij,ej->ei", T6, m[:, :6])
         Dd = np.einsum("eij,ej->ei", T6, m[:, 6:])
         f = np.empty(a.shape[:-1] + (6,))
-        for c, idx in zip(ae.coeffs, ae.groups):
-            f[:, idx] = forces_3d(c, ae.T_LsGw[idx], ae.U[idx], a[:, idx], ae.B[idx], Delta_Gw=D[idx],
-                                  Delta_dot_Gw=Dd[idx])
+        for f3d, idx in self._f3d:
+            f[:, idx] = f3d(a[:, idx], Delta_Gw=D[idx], Delta_dot_Gw=Dd[idx])
         return np.einsum("eji,tej->tei", T6, f)  # Gw -> Gs
 
 

@@ -5,6 +5,7 @@ from __future__ import annotations
 from hypothesis import given, settings
 from hypothesis import strategies as st
 import numpy as np
+import pytest
 from theory_helpers import assert_close_rel, jacobian, random_normal, random_table
 
 from skewwind_ros import theory as th
@@ -138,3 +139,31 @@ def test_aeroelastic_matrices_are_jacobians_in_Gs():
 
     assert_close_rel(-jacobian(F_Gs, np.zeros(6), 1e-5), K[0], 1e-6, "K_AE")
     assert_close_rel(-jacobian(lambda v: F_Gs(v, True), np.zeros(6), 1e-3), Cae[0], 1e-6, "C_AE")
+
+
+def test_prepared_forces_equal_forces_3d_and_check_fixed_inputs_once():
+    """Forces3D (the time-stepping form) gives forces_3d's numbers bit for bit, call after call, and checks
+    its fixed inputs at construction."""
+    from skewwind_ros.theory.forces_3d import Forces3D
+
+    tab = random_table(5)
+    rng = np.random.default_rng(3)
+    T = th.T_LsLw(rng.uniform(-np.pi, np.pi, 6), rng.uniform(-0.3, 0.3, 6))
+    Uv = rng.uniform(10, 40, 6)
+    f3d = Forces3D(tab, T, Uv, B)
+    for _ in range(3):
+        a = rng.normal(size=(2, 6, 3)) * 3
+        D = rng.normal(size=(2, 6, 6)) * 0.01
+        Dd = rng.normal(size=(2, 6, 6)) * 0.5
+        ref = th.forces_3d(tab, T, Uv, a, B, Delta_Gw=D, Delta_dot_Gw=Dd)
+        assert np.array_equal(f3d(a, D, Dd), ref)
+    assert np.array_equal(f3d.mean, th.mean_forces_3d(tab, T, Uv, B))
+    assert np.array_equal(f3d(a, buffeting=False), th.forces_3d(tab, T, Uv, a, B, buffeting=False))
+    bad = T.copy()
+    bad[0, 0, 0] += 0.1
+    with pytest.raises(ValueError, match="T_LsGw"):
+        Forces3D(tab, bad, Uv, B)
+    with pytest.raises(ValueError, match="U"):
+        Forces3D(tab, T, -Uv, B)
+    with pytest.raises(ValueError, match="a_Gw"):
+        f3d(np.full((6, 3), np.nan))
