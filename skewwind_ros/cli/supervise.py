@@ -17,6 +17,8 @@ YAML schema (see launch/twin.supervise.yaml)::
 
 A crashed node (non-zero exit or signal, e.g. kill -9) is restarted after ``backoff_s`` with the
 environment variable ``SKEWWIND_RESTARTS`` set to its restart count (the node flags the gap in /diagnostics).
+A node that exits with code 2 refused its configuration (a bad parameter, named in its log): restarting it
+would only repeat the refusal, so it is not restarted and the supervisor stops everything and exits with 2.
 Ctrl-C / SIGTERM: every node gets SIGTERM, then SIGKILL after ``stop_timeout_s`` (default 5 s).
 """
 
@@ -34,6 +36,9 @@ import time
 from typing import Any, TextIO
 
 import yaml
+
+#: exit code of a node that refused its configuration (``nodes.runtime.run_nodes``): never restarted
+CONFIG_ERROR = 2
 
 
 @dataclass
@@ -154,6 +159,7 @@ class Supervisor:
     def __init__(self, config: SuperviseConfig, env: dict[str, str] | None = None,
                  echo: TextIO | None = sys.stdout):
         self.cfg = config
+        self.config_errors: list[str] = []
         self.env = dict(os.environ if env is None else env)
         self.env.update(config.env)
         self.env.setdefault("PYTHONUNBUFFERED", "1")
@@ -220,6 +226,13 @@ class Supervisor:
             rc = p.popen.poll()
             if rc is None:
                 continue
+            if rc == CONFIG_ERROR:
+                p.finished = True
+                self.config_errors.append(p.spec.name)
+                self.note(f"{p.spec.name} refused its configuration (exit {rc}, reason in its log): not "
+                          "restarted; stopping")
+                keep_going = False
+                continue
             if rc == 0 or not p.spec.respawn:
                 p.finished = True
                 self.note(f"{p.spec.name} exited with code {rc}")
@@ -284,7 +297,7 @@ class Supervisor:
         finally:
             codes = self.stop()
         self.note(f"stopped: exit codes {codes}")
-        return 0
+        return CONFIG_ERROR if self.config_errors else 0
 
 
 def main(argv: list[str] | None = None) -> int:

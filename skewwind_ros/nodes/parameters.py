@@ -53,6 +53,23 @@ def _rules(node: Node) -> dict[str, _Rule]:
     return rules
 
 
+def _widen_integer_override(node: Node, name: str, default: Any) -> None:
+    """A start-up override ``-p duration_s:=120`` (or ``duration_s: 120`` in a params file) of a float
+    parameter arrives as an INTEGER, which rcl refuses for a DOUBLE parameter: take it as the float it means
+    (integers are exact in a double up to 2^53). Also for lists of floats."""
+    from rclpy.parameter import Parameter
+
+    ov = getattr(node, "_parameter_overrides", {}).get(name)
+    if ov is None or isinstance(default, bool):
+        return
+    if isinstance(default, float) and ov.type_ == Parameter.Type.INTEGER:
+        node._parameter_overrides[name] = Parameter(name, Parameter.Type.DOUBLE, float(ov.value))
+    elif (isinstance(default, list) and default and all(isinstance(x, float) for x in default)
+          and ov.type_ == Parameter.Type.INTEGER_ARRAY):
+        node._parameter_overrides[name] = Parameter(name, Parameter.Type.DOUBLE_ARRAY,
+                                                    [float(x) for x in ov.value])
+
+
 def declare(node: Node, name: str, default: Any, description: str, *, unit: str = "-",
             range: tuple[float, float] | None = None, choices: Sequence[str] | None = None,
             check: Callable[[Any], str | None] | None = None, read_only: bool = False) -> Any:
@@ -84,6 +101,7 @@ def declare(node: Node, name: str, default: Any, description: str, *, unit: str 
         d.additional_constraints = f"one of {list(choices)}"
     rules = _rules(node)
     rules[name] = _Rule(tuple(choices) if choices is not None else None, check)
+    _widen_integer_override(node, name, default)
     value = node.declare_parameter(name, default, d).value
     if choices is not None and value not in choices:
         raise ValueError(f"{node.get_name()}: parameter {name!r}: value {value!r} not in {list(choices)}")

@@ -95,6 +95,26 @@ def test_required_node_exit_stops_everything():
 
 
 @pytest.mark.timeout(60)
+def test_configuration_error_is_not_restarted_and_stops_everything():
+    """Exit code 2 = the node refused its configuration: no crash loop, everything stops, exit 2."""
+    bad = "import sys; print('configuration error: parameter x', file=sys.stderr); sys.exit(2)"
+    cfg = _spec([{"name": "bad", "cmd": ["python", "-c", bad]},
+                 {"name": "t", "cmd": ["python", "-c", TICKER, "t"]}],
+                restart={"max_restarts": 5, "backoff_s": 0.05})
+    sup = Supervisor(cfg, echo=io.StringIO())
+    rc = []
+    th = threading.Thread(target=lambda: rc.append(sup.run(period_s=0.05)))
+    th.start()
+    th.join(timeout=30)
+    assert not th.is_alive()
+    assert rc == [2]
+    assert sup.procs["bad"].restarts == 0
+    assert sup.config_errors == ["bad"]
+    assert any("refused its configuration" in e for e in sup.events)
+    assert sup.procs["t"].popen.poll() is not None
+
+
+@pytest.mark.timeout(60)
 def test_cli_sigterm_shuts_down_cleanly(tmp_path):
     y = tmp_path / "l.yaml"
     y.write_text(f"nodes:\n  - name: x\n    cmd: [python, -c, {TICKER!r}, x]\n")
