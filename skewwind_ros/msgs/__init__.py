@@ -169,6 +169,7 @@ def cloud_to_table(msg: PointCloud2, fields: Sequence[str] | None = None, width:
 
     Raises ValueError naming the problem when the layout differs from what is expected (field names, item
     count ``width``, ``frame_id``), when the byte count is inconsistent, or when a value is NaN/inf.
+    The array is a read-only view of the message's bytes (copy it to modify it).
     """
     names = tuple(f.name for f in msg.fields)
     if fields is not None and names != tuple(fields):
@@ -187,6 +188,7 @@ def cloud_to_table(msg: PointCloud2, fields: Sequence[str] | None = None, width:
     if not np.all(np.isfinite(a)):
         bad = np.argwhere(~np.isfinite(a))[0]
         raise ValueError(f"non-finite value at (row, item, field)=({bad[0]}, {bad[1]}, {names[bad[2]]!r})")
+    a.flags.writeable = False  # a view of the message: several in-process subscribers may share it
     return a
 
 

@@ -48,16 +48,16 @@ class AeroForcesNode(TwinNode):
         self.loads = LoadStage(self.cfg, self.layout)
         self.nonlinear = self.cfg.aero.mode == "nonlinear"
         s = qos.stream(self.mode)
-        self.pub = self.create_publisher(PointCloud2, FORCE_TOPIC, s)
+        self.pub = self.stream_publisher(PointCloud2, FORCE_TOPIC, s)
         self.guard = StampGuard(WIND_TOPIC)
-        self.sub_wind = self.create_subscription(PointCloud2, WIND_TOPIC, self._on_wind, s)
+        self.sub_wind = self.stream_subscription(PointCloud2, WIND_TOPIC, self._on_wind, s)
         self.pending: deque[tuple[int, np.ndarray]] = deque()  # (step, wind row (E, 6)) awaiting motion
         self.motion = np.zeros((self.E, 12))
         self.motion_step = -1   # step of self.motion (-1: at rest)
         self.awaiting: int | None = None  # step whose motion we wait for before releasing the next row
         if self.nonlinear:
             self.mguard = StampGuard(MOTION_TOPIC)
-            self.sub_motion = self.create_subscription(PointCloud2, MOTION_TOPIC, self._on_motion, s)
+            self.sub_motion = self.stream_subscription(PointCloud2, MOTION_TOPIC, self._on_motion, s)
         need_motion = self.nonlinear
 
         def ready() -> bool:

@@ -85,7 +85,7 @@ class AnemometerNode(TwinNode):
         self.stream = qos.stream(self.mode)
         self.wind = WindStage(self.cfg, self.layout)
         self.ids = [s.id for s in self.layout.anemometers]
-        self.pub_wind = self.create_publisher(PointCloud2, WIND_TOPIC, self.stream)
+        self.pub_wind = self.stream_publisher(PointCloud2, WIND_TOPIC, self.stream)
         if self.source == "simulated":
             self.pub_batch = self.create_publisher(PointCloud2, BATCH_TOPIC, self.stream)
             self.pub_sensor = {i: self.create_publisher(Vector3Stamped, f"/skewwind/anemometer/{i}",
@@ -106,7 +106,7 @@ class AnemometerNode(TwinNode):
             self.acked = -1          # last completed step index
             self.started = False
             self.last_progress = self.steady.now().nanoseconds
-            self.sub_motion = self.create_subscription(PointCloud2, MOTION_TOPIC, self._on_motion,
+            self.sub_motion = self.stream_subscription(PointCloud2, MOTION_TOPIC, self._on_motion,
                                                        self.stream)
             self.wind_readers = sum(n in self.expected for n in ("aero_forces", "flutter_monitor"))
             self.last_release = self.last_progress

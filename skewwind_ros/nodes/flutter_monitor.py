@@ -67,7 +67,7 @@ class FlutterMonitorNode(TwinNode):
         self.pub_polar = self.create_publisher(PointCloud2, "/skewwind/flutter/polar", qos.LATCHED)
         self._publish_polar()
         self.guard = StampGuard(WIND_TOPIC)
-        self.sub_wind = self.create_subscription(PointCloud2, WIND_TOPIC, self._on_wind, s)
+        self.sub_wind = self.stream_subscription(PointCloud2, WIND_TOPIC, self._on_wind, s)
         self.add_on_set_parameters_callback(self._on_params)
         self.readiness = Readiness(self, lambda: self.sub_wind.get_publisher_count() >= 1)
 

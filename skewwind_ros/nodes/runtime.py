@@ -44,12 +44,13 @@ def install_signal_handlers(stop: StopFlag) -> None:
 
 
 def spin(nodes: Sequence[Node], stop: StopFlag, until: Callable[[], bool] | None = None,
-         timeout_sec: float = 0.05) -> None:
+         timeout_sec: float = 0.05, local=None) -> None:
     """Spin ``nodes`` in one single-threaded executor until ``stop`` is set or ``until()`` returns True.
 
     Default: rclpy's EventsExecutor (single-threaded like the SingleThreadedExecutor, but without rebuilding
     a wait set per callback: the non-linear per-step loop runs ~2x faster, see BENCHMARKS.md).
-    ``SKEWWIND_EXECUTOR=single`` selects the classic SingleThreadedExecutor.
+    ``SKEWWIND_EXECUTOR=single`` selects the classic SingleThreadedExecutor. ``local``: the composed mode's
+    in-process stream queue (:class:`skewwind_ros.nodes.intra.IntraProcess`), drained between callbacks.
     """
     ex = SingleThreadedExecutor()
     if os.environ.get("SKEWWIND_EXECUTOR", "events") == "events":
@@ -63,7 +64,9 @@ def spin(nodes: Sequence[Node], stop: StopFlag, until: Callable[[], bool] | None
         ex.add_node(n)
     try:
         while not stop and rclpy.ok():
-            ex.spin_once(timeout_sec=timeout_sec)
+            ex.spin_once(timeout_sec=0.0 if local is not None and local.pending() else timeout_sec)
+            if local is not None:
+                local.drain(64)
             if until is not None and until():
                 break
     except (KeyboardInterrupt, ExternalShutdownException):
@@ -74,11 +77,15 @@ def spin(nodes: Sequence[Node], stop: StopFlag, until: Callable[[], bool] | None
         ex.shutdown()
 
 
-def run_nodes(factories: Sequence[Callable[[StopFlag], Node]], argv: list[str] | None = None) -> int:
+def run_nodes(factories: Sequence[Callable[[StopFlag], Node]], argv: list[str] | None = None,
+              intra_topics: Sequence[str] = ()) -> int:
     """Init rclpy with ``argv`` (``--ros-args --params-file F`` ...), build the nodes, spin, shut down.
 
-    Used by every node's ``main`` (one factory) and by the composed mode (several).
+    Used by every node's ``main`` (one factory) and by the composed mode (several, with ``intra_topics``
+    handed over in-process, :mod:`skewwind_ros.nodes.intra`).
     """
+    from skewwind_ros.nodes import intra
+
     args = list(sys.argv if argv is None else ["skewwind_node", *argv])
     try:  # one BLAS thread per node process (small products; threads only contend on shared cores)
         from threadpoolctl import threadpool_limits
@@ -90,19 +97,24 @@ def run_nodes(factories: Sequence[Callable[[StopFlag], Node]], argv: list[str] |
     stop = StopFlag()
     install_signal_handlers(stop)
     nodes: list[Node] = []
+    local = intra.IntraProcess(intra_topics) if intra_topics else None
     try:
-        nodes = [f(stop) for f in factories]
+        intra.set_active(local)
+        try:
+            nodes = [f(stop) for f in factories]
+        finally:
+            intra.set_active(None)
         prof_dir = os.environ.get("SKEWWIND_PROFILE_DIR")
         if prof_dir:  # developer aid: cProfile of the spin loop, one file per node process
             import cProfile
 
             prof = cProfile.Profile()
             prof.enable()
-            spin(nodes, stop)
+            spin(nodes, stop, local=local)
             prof.disable()
             prof.dump_stats(os.path.join(prof_dir, f"{nodes[0].get_name()}.prof"))
         else:
-            spin(nodes, stop)
+            spin(nodes, stop, local=local)
     except (ValueError, ParameterException) as exc:  # bad configuration: name it, exit non-zero
         print(f"[skewwind] configuration error: {exc}", file=sys.stderr, flush=True)
         stop.code = 2

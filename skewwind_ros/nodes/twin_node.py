@@ -20,6 +20,7 @@ from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 
+from skewwind_ros.nodes import intra
 from skewwind_ros.nodes.diagnostics import Health
 from skewwind_ros.nodes.parameters import declare
 from skewwind_ros.twin.config import TwinConfig, load_twin_config
@@ -50,6 +51,8 @@ class TwinNode(Node):
             over["aero_mode"] = aero_mode
         self.cfg: TwinConfig = cfg.replace(**over) if over else cfg
         self.health = Health(self)
+        self._intra = intra.active()
+        self._local_subs: list[intra.LocalSubscription] = []
         self.restarts = int(os.environ.get("SKEWWIND_RESTARTS", "0") or 0)
         if self.restarts:
             self.health.fault("restart", f"restarted after a crash (#{self.restarts}): state reset, gap in "
@@ -58,7 +61,35 @@ class TwinNode(Node):
         self._resumed_at: int | None = None
         self._diag_timer = self.create_timer(period, self._diag_tick, clock=self._steady)
 
+    def stream_publisher(self, msg_type, topic: str, qos_profile):
+        """Publisher of one of the twin's data streams: a middleware publisher, or in the composed mode an
+        in-process hand-off for the streams the process both produces and consumes (:mod:`.intra`)."""
+        pub = self.create_publisher(msg_type, topic, qos_profile)
+        if self._intra is not None and self._intra.handles(topic):
+            return self._intra.publisher(self, pub, topic)
+        return pub
+
+    def stream_subscription(self, msg_type, topic: str, callback, qos_profile):
+        """Subscription to one of the twin's data streams (in-process in the composed mode, see
+        :meth:`stream_publisher`)."""
+        if self._intra is not None and self._intra.handles(topic):
+            sub = self._intra.subscription(self, topic, callback)
+            self._local_subs.append(sub)
+            return sub
+        return self.create_subscription(msg_type, topic, callback, qos_profile)
+
+    def _check_outside_publishers(self) -> None:
+        for sub in self._local_subs:
+            n = sub.outside_publishers()
+            if n:
+                self.health.fault("composed", f"{n} publisher(s) of {sub.topic} outside this process are not "
+                                  "received: in the composed mode the in-process producer owns this stream",
+                                  {"topic": sub.topic, "outside_publishers": n})
+            elif self.health.level("composed") not in ("OK", ""):
+                self.health.ok("composed", "in-process streams only")
+
     def _diag_tick(self) -> None:
+        self._check_outside_publishers()
         if self._resumed_at is not None and self._steady.now().nanoseconds - self._resumed_at > 10e9:
             self.health.ok("restart", f"restarted after a crash (#{self.restarts}); running normally",
                            {"restarts": self.restarts})

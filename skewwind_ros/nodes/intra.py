@@ -1,0 +1,129 @@
+"""In-process hand-off of the twin's internal streams in the composed mode (several nodes, one process).
+
+rclpy has no intra-process transport: between two nodes of one process a message is still serialised, sent
+through the middleware, woken up for and deserialised. In the composed mode the streams that both start and
+end inside the process (``/skewwind/wind/elements``, ``/skewwind/forces/elements``,
+``/skewwind/structure/motion``) are handed over as Python objects instead:
+
+* a stream publisher still publishes through the middleware whenever something outside the process
+  subscribes (a recorder, the dashboard, a test), so observers see the same topics as with separate
+  processes; with no outside subscriber it skips the serialisation;
+* the in-process subscribers get the very message object, queued in publish order (FIFO per topic, as
+  with reliable QoS) and run by the process's spin loop after the callback that published it has returned
+  (never re-entrantly, so a callback never sees its own node's state half-updated);
+* the queue is drained a batch at a time between executor callbacks: timers, /clock and outside topics
+  keep being served during a long lockstep run.
+
+Received tables are read-only views of the message (``msgs.cloud_to_table``), so one message object can
+serve several subscribers. A publisher outside the process on one of these topics is not received in the
+composed mode (the in-process producer owns the stream); the subscribing node names it on /diagnostics
+(item ``composed``).
+"""
+
+from __future__ import annotations
+
+from collections import deque
+from collections.abc import Callable, Iterable
+
+#: the streams handed over in-process by the composed mode (producer and consumers both in the process)
+COMPOSED_TOPICS = ("/skewwind/wind/elements", "/skewwind/forces/elements", "/skewwind/structure/motion")
+
+_active: IntraProcess | None = None
+
+
+def active() -> IntraProcess | None:
+    """The registry of the process being composed (set by ``runtime.run_nodes`` while nodes are built)."""
+    return _active
+
+
+def set_active(reg: IntraProcess | None) -> None:
+    global _active
+    _active = reg
+
+
+class IntraProcess:
+    """Registry and delivery queue of the in-process streams (module doc)."""
+
+    def __init__(self, topics: Iterable[str] = COMPOSED_TOPICS):
+        self.topics = frozenset(topics)
+        self._subs: dict[str, list[Callable]] = {t: [] for t in self.topics}
+        self._n_pubs: dict[str, int] = dict.fromkeys(self.topics, 0)
+        self._queue: deque = deque()
+        self.delivered = 0
+
+    def handles(self, topic: str) -> bool:
+        return topic in self.topics
+
+    def publisher(self, node, pub, topic: str) -> LocalPublisher:
+        self._n_pubs[topic] += 1
+        return LocalPublisher(self, pub, topic)
+
+    def subscription(self, node, topic: str, callback: Callable) -> LocalSubscription:
+        self._subs[topic].append(callback)
+        return LocalSubscription(self, node, topic)
+
+    def local_publishers(self, topic: str) -> int:
+        return self._n_pubs.get(topic, 0)
+
+    def local_subscribers(self, topic: str) -> int:
+        return len(self._subs.get(topic, ()))
+
+    def deliver(self, topic: str, msg) -> None:
+        for cb in self._subs[topic]:
+            self._queue.append((cb, msg))
+
+    def pending(self) -> bool:
+        return bool(self._queue)
+
+    def drain(self, max_items: int | None = None) -> int:
+        """Run the queued deliveries present now (those they queue wait for the next call); returns how many
+        ran. ``max_items`` bounds the batch."""
+        n = len(self._queue) if max_items is None else min(max_items, len(self._queue))
+        for _ in range(n):
+            cb, msg = self._queue.popleft()
+            cb(msg)
+        self.delivered += n
+        return n
+
+
+class LocalPublisher:
+    """A stream publisher of the composed mode: in-process subscribers get the message object; the
+    middleware copy is sent only when someone outside the process subscribes."""
+
+    def __init__(self, reg: IntraProcess, pub, topic: str):
+        self.reg, self.pub, self.topic = reg, pub, topic
+
+    def publish(self, msg) -> None:
+        if self.pub.get_subscription_count() > 0:
+            self.pub.publish(msg)
+        self.reg.deliver(self.topic, msg)
+
+    def get_subscription_count(self) -> int:
+        """Matched subscribers: the outside ones (middleware) plus the in-process ones."""
+        return self.pub.get_subscription_count() + self.reg.local_subscribers(self.topic)
+
+    def wait_for_all_acked(self, timeout) -> bool:
+        return self.pub.wait_for_all_acked(timeout)
+
+    @property
+    def topic_name(self) -> str:
+        return self.pub.topic_name
+
+
+class LocalSubscription:
+    """A stream subscription of the composed mode, fed by :class:`IntraProcess` (no middleware reader)."""
+
+    def __init__(self, reg: IntraProcess, node, topic: str):
+        self.reg, self.node, self.topic = reg, node, topic
+
+    def get_publisher_count(self) -> int:
+        """Publishers of the topic (in-process ones included: they also own a middleware publisher)."""
+        return max(self.reg.local_publishers(self.topic), self.node.count_publishers(self.topic))
+
+    def outside_publishers(self) -> int:
+        """Publishers of the topic outside this process (not received in the composed mode)."""
+        return max(0, self.node.count_publishers(self.topic) - self.reg.local_publishers(self.topic))
+
+    @property
+    def topic_name(self) -> str:
+        return self.topic
