@@ -213,3 +213,28 @@ def test_measured_anemometers_conditional_field(ros_env, tmp_path):
             tab = msgs.cloud_to_table(m)
             assert np.all(np.isfinite(tab)) and 25.0 < tab[..., 3].mean() < 35.0
         assert sup.procs["anemometer"].popen.poll() is None
+
+
+@pytest.mark.timeout(150)
+def test_composed_mode_serves_observers_and_names_outside_publishers(ros_env, tmp_path):
+    """Composed mode hands wind/forces/motion over in-process; an observer outside still receives them, and a
+    second producer outside the process (not received in this mode) is named on /diagnostics."""
+    from skewwind_ros.msgs import DiagnosticArray, PointCloud2
+    from skewwind_ros.nodes import qos
+
+    cfg_path = small_config(tmp_path)
+    nodes = [{"name": "twin", "cmd": ["python", "-m", "skewwind_ros.nodes.composed", "--ros-args",
+                                      *node_args(cfg_path, mode="live")]}]
+    with supervised(nodes, ros_env, tmp_path) as (sup, log), ros_node(ros_env) as (node, ex):
+        diags, winds, preds = [], [], []
+        node.create_subscription(DiagnosticArray, "/diagnostics", diags.append, qos.RELIABLE)
+        node.create_subscription(PointCloud2, "/skewwind/wind/elements", winds.append, qos.RELIABLE)
+        node.create_subscription(PointCloud2, "/skewwind/predicted/sensors", preds.append, qos.RELIABLE)
+        assert spin_until(ex, lambda: len(winds) >= 5 and len(preds) >= 5, 90.0), log.getvalue()[-3000:]
+        intruder = node.create_publisher(PointCloud2, "/skewwind/forces/elements", qos.RELIABLE)
+        assert spin_until(ex, lambda: _has(diags, "structure", "outside this process"), 20.0), \
+            [t for t in _diag_texts(diags) if "structure" in t[0]][-5:]
+        node.destroy_publisher(intruder)
+        assert spin_until(ex, lambda: _has(diags, "structure", "in-process streams only"), 20.0)
+        n = len(preds)
+        assert spin_until(ex, lambda: len(preds) >= n + 5, 10.0)  # predictions went on throughout

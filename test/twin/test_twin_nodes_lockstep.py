@@ -55,7 +55,7 @@ def _run_pipeline(ros_env, tmp_path, cfg_path, n_total, aero_mode, composed=Fals
 
 @pytest.mark.timeout(240)
 @pytest.mark.parametrize(("aero_mode", "composed"), [("linear", False), ("nonlinear", False),
-                                                     ("linear", True)])
+                                                     ("linear", True), ("nonlinear", True)])
 def test_lockstep_nodes_equal_in_process_twin(ros_env, tmp_path, aero_mode, composed):
     from skewwind_ros.twin import Twin, load_twin_config
 
