@@ -61,7 +61,9 @@ class FlutterMonitorNode(TwinNode):
                 pass
         self.layout = build_layout(self.cfg)
         self.E = self.layout.n_elements
-        self.stage = FlutterStage(self._cfg_now(), self.layout)
+        # live: margin re-solves in a worker thread (a solve never delays the statuses or, in the composed
+        # mode, the other nodes); lockstep: in the call (deterministic)
+        self.stage = FlutterStage(self._cfg_now(), self.layout, background=self.mode == "live")
         s = qos.stream(self.mode)
         self.pub_status = self.create_publisher(DiagnosticArray, "/skewwind/flutter/status", s)
         self.pub_polar = self.create_publisher(PointCloud2, "/skewwind/flutter/polar", qos.LATCHED)
@@ -92,7 +94,8 @@ class FlutterMonitorNode(TwinNode):
         self.min_speed = vals.get("min_speed_mps", self.min_speed)
         self.stage.fc = self._cfg_now().flutter
         if vals.get("recompute_polar"):
-            self.stage = FlutterStage(self._cfg_now(), self.layout)
+            self.stage.close()
+            self.stage = FlutterStage(self._cfg_now(), self.layout, background=self.mode == "live")
             self._publish_polar()
         return SetParametersResult(successful=True)
 
@@ -109,6 +112,11 @@ class FlutterMonitorNode(TwinNode):
             self.pub_status.publish(arr)
             self.health.pub.publish(arr)
             self.output_resumed()
+
+
+    def close(self) -> None:
+        """Stop the background solver (called by the runtime before the node is destroyed)."""
+        self.stage.close()
 
 
 def main(argv: list[str] | None = None) -> int:

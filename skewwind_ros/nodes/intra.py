@@ -11,8 +11,8 @@ end inside the process (``/skewwind/wind/elements``, ``/skewwind/forces/elements
 * the in-process subscribers get the very message object, queued in publish order (FIFO per topic, as
   with reliable QoS) and run by the process's spin loop after the callback that published it has returned
   (never re-entrantly, so a callback never sees its own node's state half-updated);
-* the queue is drained a batch at a time between executor callbacks: timers, /clock and outside topics
-  keep being served during a long lockstep run.
+* the queue is drained between executor callbacks for up to 5 ms at a time (``runtime.spin``): timers,
+  /clock and outside topics keep being served during a long lockstep run.
 
 Received tables are read-only views of the message (``msgs.cloud_to_table``), so one message object can
 serve several subscribers. A publisher outside the process on one of these topics is not received in the

@@ -11,6 +11,7 @@ import os
 import signal
 import sys
 import threading
+import time
 
 import rclpy
 from rclpy.exceptions import ParameterException
@@ -65,8 +66,10 @@ def spin(nodes: Sequence[Node], stop: StopFlag, until: Callable[[], bool] | None
     try:
         while not stop and rclpy.ok():
             ex.spin_once(timeout_sec=0.0 if local is not None and local.pending() else timeout_sec)
-            if local is not None:
-                local.drain(64)
+            if local is not None:  # in-process deliveries, up to 5 ms, then the executor's turn again
+                t_end = time.monotonic() + 0.005
+                while local.pending() and time.monotonic() < t_end:
+                    local.drain()
             if until is not None and until():
                 break
     except (KeyboardInterrupt, ExternalShutdownException):

@@ -39,9 +39,14 @@ class FlutterStage:
     layout : Layout
     polar : tuple (beta_G, U_cr_3d, U_cr_2d, f_cr), optional
         Precomputed polar; default: computed with the flutter package.
+    background : bool
+        Re-solve the margin in a worker thread (live mode): the statuses in between keep the last solve, so
+        a solve (0.1-0.3 s of CPU) never holds up the caller's other work, at the price of determinism (the
+        solve is used when it is done). The first solve is always made in the call. Default False:
+        lockstep runs are bit-identical.
     """
 
-    def __init__(self, cfg: TwinConfig, layout: Layout, polar=None):
+    def __init__(self, cfg: TwinConfig, layout: Layout, polar=None, *, background: bool = False):
         self.cfg, self.layout = cfg, layout
         self.fc = cfg.flutter
         self.per_s = max(1, int(round(1.0 / cfg.dt)))
@@ -54,6 +59,25 @@ class FlutterStage:
         self.beta_G, self.U_cr_3d, self.U_cr_2d, self.f_cr = (np.asarray(p, float) for p in polar)
         self._last = None  # (U, beta_G, FlutterMargin) of the last solve
         self._k_solved = 0
+        self._pool = None
+        self._future = None
+        if background:
+            from concurrent.futures import ThreadPoolExecutor
+
+            self._pool = ThreadPoolExecutor(1, thread_name_prefix="flutter-solve")
+
+    def close(self) -> None:
+        """Stop the background solver (if any)."""
+        if self._pool is not None:
+            self._pool.shutdown(wait=False, cancel_futures=True)
+            self._pool = None
+
+    def _solve(self, U: float, beta: float):
+        from skewwind_ros.twin.physics import flutter_margin_now
+
+        E = self.layout.n_elements
+        fm = flutter_margin_now(self.cfg, self.layout, np.full(E, U), np.full(E, beta), np.zeros(E))
+        return U, beta, fm
 
     def _compute_polar(self):
         from skewwind_ros.twin.physics import flutter_polar
@@ -93,7 +117,6 @@ class FlutterStage:
         time); in between, for a homogeneous field, ``U_cr`` and the critical mode's damping are those of the
         last solve and the margin is ``U_cr / U_mean`` (exact in the speed for a fixed direction).
         """
-        from skewwind_ros.twin.physics import flutter_margin_now
         from skewwind_ros.wind.directions import T_EnuGs, beta_G_from_meteo, meteo_from_enu_vector
 
         az = math.radians(float(self.layout.bridge.gs_azimuth_deg))
@@ -103,16 +126,20 @@ class FlutterStage:
         applicable = U >= self.fc.min_speed_mps
         U_cr = zeta = f_cr = math.nan
         if applicable:
+            if self._future is not None and self._future.done():  # a background re-solve has finished
+                self._last, self._future = self._future.result(), None
             last = self._last
             k = getattr(self, "_k", 0)
             moved = last is not None and (abs(U / last[0] - 1) > 0.02 or abs(
                 (beta - last[1] + math.pi) % (2 * math.pi) - math.pi) > math.radians(2.0))
-            # re-solve at most every 10 s of data time (a solve is ~0.1-0.3 s of CPU; deterministic)
-            if last is None or (moved and k - self._k_solved >= 10 * self.per_s):
+            # re-solve at most every 10 s of data time (a solve is ~0.1-0.3 s of CPU; deterministic unless
+            # ``background``)
+            if last is None or (moved and k - self._k_solved >= 10 * self.per_s and self._future is None):
                 self._k_solved = k
-                E = self.layout.n_elements
-                fm = flutter_margin_now(self.cfg, self.layout, np.full(E, U), np.full(E, beta), np.zeros(E))
-                self._last = last = (U, beta, fm)
+                if last is None or self._pool is None:
+                    self._last = last = self._solve(U, beta)
+                else:
+                    self._future = self._pool.submit(self._solve, U, beta)
             fm = last[2]
             U_cr = fm.U_cr if math.isfinite(fm.margin) else math.inf
             zeta, f_cr = fm.zeta_now, fm.f_cr

@@ -161,3 +161,54 @@ def test_conditional_field_from_measured_anemometers(cfg, layout):
     assert 25.0 < U < 35.0
     assert any("(re)started with 2 anemometers" in m for _i, m in h.log)
     assert t_first == sorted(t_first)  # stamps never go back, also across the rebuild
+
+
+def test_flutter_stage_background_resolve_keeps_last_margin_until_done(cfg, layout):
+    """Live mode re-solves the margin in a worker thread: statuses in between keep the last solve, the new
+    one is used once done; the first solve is made in the call."""
+    import threading
+
+    from skewwind_ros.twin.flutter_stage import FlutterStage
+
+    polar = (np.linspace(-np.pi, np.pi, 5), np.full(5, 80.0), np.full(5, 80.0), np.full(5, 0.3))
+    st = FlutterStage(cfg, layout, polar=polar, background=True)
+    gate, calls = threading.Event(), []
+
+    class _FM:
+        def __init__(self, U_cr):
+            self.U_cr, self.margin, self.zeta_now, self.f_cr = U_cr, 2.0, 0.01, 0.3
+
+    def solve(U, beta):
+        calls.append((U, threading.current_thread().name))
+        if len(calls) > 1:
+            assert gate.wait(20.0)
+        return U, beta, _FM(60.0 + len(calls))
+
+    st._solve = solve
+    W = _table(cfg, layout, np.zeros((layout.n_elements, 3)))
+    per_s = st.per_s
+    t = 0
+
+    def feed(seconds, scale=1.0):
+        nonlocal t
+        out = []
+        Wk = W.copy()
+        Wk[..., 3] *= scale
+        for _ in range(seconds * per_s):
+            out += st.update(t * cfg.dt_ns, Wk, cfg.dt_ns)
+            t += 1
+        return out
+
+    first = feed(1)
+    assert first[-1][1]["U_cr_mps"] == 61.0 and calls[0][1] == threading.current_thread().name
+    # the mean speed moves by >2 % (window mean of a 30 % jump) and 10 s have passed: background re-solve
+    during = feed(12, scale=1.3)
+    assert len(calls) == 2 and calls[1][1].startswith("flutter-solve")
+    assert all(s["U_cr_mps"] == 61.0 for _, s in during)   # still the last solve while it runs
+    gate.set()
+    for _ in range(200):
+        after = feed(1, scale=1.3)
+        if after and after[-1][1]["U_cr_mps"] == 62.0:
+            break
+    assert after[-1][1]["U_cr_mps"] == 62.0
+    st.close()
