@@ -16,7 +16,8 @@ Usage (as a context manager, from a benchmark)::
     mon.overlaps(t0, t1)         # bool array: which [t0, t1] intervals a stall touched
 
 Also :func:`timer_floor`: the wake-up lateness of a plain 20 Hz sleep loop (no ROS, no work), the floor
-under any wall-clock-paced pipeline on this machine.
+under any wall-clock-paced pipeline on this machine; and :func:`pipe_hop_floor`: the latency of one hop
+between two processes through an OS pipe (no middleware), the floor under any inter-process hop.
 """
 
 from __future__ import annotations
@@ -32,7 +33,7 @@ import time
 
 import numpy as np
 
-__all__ = ["StallMonitor", "timer_floor"]
+__all__ = ["StallMonitor", "latency_stats", "pipe_hop_floor", "timer_floor"]
 
 
 def _monitor(out: str, period_s: float, threshold_s: float, cpu: float = -1.0) -> int:
@@ -157,3 +158,47 @@ def timer_floor(duration_s: float = 15.0, rate_hz: float = 20.0) -> dict:
     lat = 1e3 * np.array(late)
     return {"late_p50_ms": float(np.median(lat)), "late_p99_ms": float(np.percentile(lat, 99)),
             "late_max_ms": float(lat.max()), "samples": int(lat.size)}
+
+
+def pipe_hop_floor(duration_s: float = 15.0, rate_hz: float = 20.0) -> dict:
+    """Latency of one inter-process hop through an OS pipe at ``rate_hz`` (no middleware, no work): stamps
+    written by this process, read by a child blocked on the pipe; p50/p99 [ms], with the stall
+    classification of :class:`StallMonitor`."""
+    r1, w1 = os.pipe()
+    child = subprocess.Popen([sys.executable, "-c", (
+        "import os, sys, time\n"
+        "r, w = int(sys.argv[1]), int(sys.argv[2])\n"
+        "buf = b''\n"
+        "while True:\n"
+        "    b = os.read(r, 4096)\n"
+        "    if not b: break\n"
+        "    t = time.time()\n"
+        "    for line in b.split(b'\\n'):\n"
+        "        if line: os.write(w, line + (' %.6f\\n' % t).encode())\n"), str(r1), "1"],
+        pass_fds=(r1,), stdout=subprocess.PIPE)
+    os.close(r1)
+    time.sleep(0.5)
+    with StallMonitor() as mon:
+        due = time.monotonic()
+        for _ in range(int(duration_s * rate_hz)):
+            due += 1.0 / rate_hz
+            time.sleep(max(0.0, due - time.monotonic()))
+            os.write(w1, f"{time.time():.6f}\n".encode())
+        time.sleep(0.2)
+    os.close(w1)
+    out, _ = child.communicate(timeout=30)
+    a = np.array([ln.split() for ln in out.decode().splitlines() if ln.strip()], float).reshape(-1, 2)
+    return latency_stats(a[:, 0], a[:, 1], mon)
+
+
+def latency_stats(stamp_s: np.ndarray, arrival_s: np.ndarray, mon: StallMonitor) -> dict:
+    """p50/p99 [ms] of ``arrival - stamp`` (wall clock [s]), the share of samples a machine stall touched
+    (``touched_pct``), the p99 of the untouched ones and the share of CPU time stalled."""
+    lat = 1e3 * (np.asarray(arrival_s, float) - np.asarray(stamp_s, float))
+    touched = mon.overlaps(stamp_s, arrival_s)
+    r = {"lat_p50_ms": float(np.median(lat)), "lat_p99_ms": float(np.percentile(lat, 99)),
+         "samples": int(lat.size), "touched_pct": 100.0 * float(touched.mean())}
+    if (~touched).sum() >= 10:
+        r["p99_untouched_ms"] = float(np.percentile(lat[~touched], 99))
+    r["stalled_cpu_pct"] = mon.summary()["stalled_pct"]
+    return r

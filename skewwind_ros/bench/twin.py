@@ -6,7 +6,8 @@ straightforward per-step design) against the batched pipeline (``block_size 20``
 shared: absolute timings are noisy; quote ratios and medians.
 
 Live latency is printed with the machine's own floor measured in the same run (``_stalls``): the wake-up
-lateness of a plain 20 Hz sleep loop, the latency of one bare rclpy hop at 20 Hz, and, during each live
+lateness of a plain 20 Hz sleep loop, one inter-process hop through an OS pipe, one bare rclpy hop at
+20 Hz, and, during each live
 run, the CPU stalls seen by a real-time monitor on every CPU (``touched_pct``: samples whose interval a stall
 overlapped; ``p99_untouched_ms``: the p99 of the others).
 """
@@ -85,7 +86,7 @@ def ros_hop_floor(env: dict, duration_s: float, tmp: Path) -> dict:
     import rclpy
 
     from skewwind_ros import msgs
-    from skewwind_ros.bench._stalls import StallMonitor
+    from skewwind_ros.bench._stalls import StallMonitor, latency_stats
     from skewwind_ros.msgs import PointCloud2
     from skewwind_ros.nodes import qos
 
@@ -127,20 +128,7 @@ def ros_hop_floor(env: dict, duration_s: float, tmp: Path) -> dict:
     a = np.load(out) if out.exists() else np.zeros((0, 2))
     if a.shape[0] < 10:
         return {"error": f"only {a.shape[0]} hop samples arrived"}
-    return _latency(a[:, 0], a[:, 1], mon)
-
-
-def _latency(stamp_s: np.ndarray, arrival_s: np.ndarray, mon) -> dict:
-    """p50/p99 [ms] of ``arrival - stamp``, with the share of samples a machine stall touched and the p99 of
-    the untouched ones (``_stalls.StallMonitor``)."""
-    lat = 1e3 * (arrival_s - stamp_s)
-    touched = mon.overlaps(stamp_s, arrival_s)
-    r = {"lat_p50_ms": float(np.median(lat)), "lat_p99_ms": float(np.percentile(lat, 99)),
-         "samples": int(lat.size), "touched_pct": 100.0 * float(touched.mean())}
-    if (~touched).sum() >= 10:
-        r["p99_untouched_ms"] = float(np.percentile(lat[~touched], 99))
-    r["stalled_cpu_pct"] = mon.summary()["stalled_pct"]
-    return r
+    return latency_stats(a[:, 0], a[:, 1], mon)
 
 
 def _pipeline(cfg_path: Path, env: dict, mode: str, sim_s: float, aero_mode: str, block: int,
@@ -191,7 +179,7 @@ def _pipeline(cfg_path: Path, env: dict, mode: str, sim_s: float, aero_mode: str
     q = qos.LOCKSTEP if mode == "lockstep" else qos.RELIABLE
     sub = node.create_subscription(PointCloud2, "/skewwind/predicted/sensors", on, q)
     Readiness(node, lambda: sub.get_publisher_count() >= 1)
-    from skewwind_ros.bench._stalls import StallMonitor
+    from skewwind_ros.bench._stalls import StallMonitor, latency_stats
 
     mon = StallMonitor()
     sup.start()
@@ -226,7 +214,7 @@ def _pipeline(cfg_path: Path, env: dict, mode: str, sim_s: float, aero_mode: str
         sim_span = (rows - arrivals[0][2]) * cfg.dt
         return {"rtf": sim_span / span, "wall_s": span, "messages": len(arrivals)}
     a = np.array([(s * 1e-9, t) for t, s, _ in arrivals[20:]]).reshape(-1, 2)  # skip the start-up transient
-    return _latency(a[:, 0], a[:, 1], mon)
+    return latency_stats(a[:, 0], a[:, 1], mon)
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -279,9 +267,10 @@ def main(argv: list[str] | None = None) -> int:
         show("lockstep non-linear (per-step feedback), 4 processes", rnl)
         show("lockstep non-linear, composed ROS (1 process)",
              _pipeline(nl, env, "lockstep", sim_nl, "nonlinear", 0, False, tmp, composed=True))
-        from skewwind_ros.bench._stalls import timer_floor
+        from skewwind_ros.bench._stalls import pipe_hop_floor, timer_floor
 
         show("FLOOR: plain 20 Hz sleep loop, no ROS (wake-up lateness)", timer_floor(min(live_s, 15.0)))
+        show("FLOOR: one OS-pipe hop between processes, 20 Hz, no ROS", pipe_hop_floor(min(live_s, 15.0)))
         show("FLOOR: one bare rclpy hop, 20 Hz, no work", ros_hop_floor(env, live_s, tmp))
         rl = _pipeline(lin, env, "live", sim, "linear", 1, True, tmp, live_s=live_s)
         show("live linear, 4 processes: anemometer sample -> prediction", rl)

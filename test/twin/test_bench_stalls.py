@@ -50,3 +50,13 @@ def test_timer_floor_measures_lateness():
     r = timer_floor(0.5, rate_hz=20.0)
     assert r["samples"] == 10
     assert 0.0 <= r["late_p50_ms"] <= r["late_p99_ms"] <= r["late_max_ms"]
+
+
+@pytest.mark.timeout(60)
+def test_pipe_hop_floor_measures_a_real_hop():
+    from skewwind_ros.bench._stalls import pipe_hop_floor
+
+    r = pipe_hop_floor(1.0, rate_hz=20.0)
+    assert r["samples"] == 20
+    assert 0.0 < r["lat_p50_ms"] <= r["lat_p99_ms"]
+    assert 0.0 <= r["touched_pct"] <= 100.0
