@@ -13,6 +13,7 @@ anemometer:
     exit_when_done: false
     per_sample_topics: true     # /skewwind/anemometer/<id> one Vector3Stamped per sample
     silent_timeout_s: 1.0       # [s] measured source: silence before a sensor is excluded
+    measured_wait_s: 2.0        # [s] measured source, lockstep: wall time to wait for late sensors per block
     sensor_qos: sensor_data     # measured input QoS in live mode: sensor_data | reliable
     reconstruction: average     # measured source: average (immediate) | conditional (conditional simulation)
     conditional_hop_s: 60.0     # [s] conditional stream segment hop (field lags up to 2x this)

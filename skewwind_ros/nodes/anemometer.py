@@ -11,7 +11,11 @@ Sources (parameter ``source``):
 
 Clock modes: in ``lockstep`` this node is the clock master (publishes /clock, releases ``block_size``
 samples per message, waits for the structure's completion, docs/twin.md); in ``live`` it publishes one sample
-per ``dt`` of wall time.
+per ``dt`` of wall time. Measured source in lockstep: a block is released once every anemometer has a sample
+at or after the block's last step (replayed data arrive at their own pace), or after ``measured_wait_s`` of
+wall time, whichever comes first; the sensors still behind then follow the silent-sensor policy and the wait
+is named on /diagnostics (item ``measured``). Before the first measured sample nothing is released (WARN
+after ``measured_wait_s``).
 
 Fault policy for measured input (each named on /diagnostics, ``skewwind/anemometer/<id>``): NaN/inf sample ->
 dropped, last good value held; duplicate or out-of-order stamp -> dropped; wrong frame_id -> dropped; no
@@ -74,6 +78,9 @@ class AnemometerNode(TwinNode):
         c_long = declare(self, "conditional_long_hop_s", 3600.0, "long-segment hop of the conditional "
                          "stream's low band (lowest frequency 1/(2 this))", unit="s", range=(1.0, 86400.0),
                          read_only=True)
+        self.measured_wait_s = declare(self, "measured_wait_s", 2.0, "measured source, lockstep: wall time "
+                                       "to wait for late sensors before a block is released without them "
+                                       "(0 = do not wait)", unit="s", range=(0.0, 3600.0))
         sensor_qos = declare(self, "sensor_qos", "sensor_data", "QoS of measured input in live mode",
                              choices=("sensor_data", "reliable"), read_only=True)
         self.layout = build_layout(self.cfg)
@@ -105,6 +112,7 @@ class AnemometerNode(TwinNode):
             self.watch = ReadyWatcher(self)
             self.acked = -1          # last completed step index
             self.started = False
+            self._waiting_since: int | None = None  # measured source: wall time the next block began waiting
             self.last_progress = self.steady.now().nanoseconds
             self.sub_motion = self.stream_subscription(PointCloud2, MOTION_TOPIC, self._on_motion,
                                                        self.stream)
@@ -159,6 +167,32 @@ class AnemometerNode(TwinNode):
         self.step += 1
 
     # ---------------------------------------------------------------- lockstep
+    def _measured_covered(self, t_last_ns: int, now: int) -> bool:
+        """Measured source: may the block ending at ``t_last_ns`` be built (every sensor has reached it, or
+        ``measured_wait_s`` of wall time has passed waiting for the ones behind)?"""
+        behind = self.measured.behind(t_last_ns) if self.measured_wait_s > 0 else []
+        if not behind:
+            if self._waiting_since is not None and self.health.level("measured") != "OK":
+                self.health.ok("measured", "every anemometer has reached the released steps")
+            self._waiting_since = None
+            return True
+        if self._waiting_since is None:
+            self._waiting_since = now
+        waited = (now - self._waiting_since) * 1e-9
+        if len(behind) == len(self.ids) and all(self.measured.state[i].last_t is None for i in behind):
+            if waited >= self.measured_wait_s and self.health.level("measured") != "WARN":
+                self.health.fault("measured", f"waiting for the first measured sample on "
+                                  f"/skewwind/anemometer/{{{','.join(self.ids)}}} (no block released yet)")
+            return False  # nothing measured yet: the clock does not start on an empty field
+        if waited < self.measured_wait_s:
+            return False
+        self.health.fault("measured", f"released the block ending at t={t_last_ns * 1e-9:.2f} s after "
+                          f"waiting {waited:.1f} s: {behind} had not reached it (silent-sensor policy "
+                          "applies)",
+                          {"behind": len(behind)})
+        self._waiting_since = None
+        return True
+
     def _on_motion(self, m: PointCloud2) -> None:
         k = (msgs.ns_from_stamp(m.header.stamp) // self.dt_ns)
         if k > self.acked:
@@ -183,6 +217,8 @@ class AnemometerNode(TwinNode):
                 self.step - 1 - self.acked < self.window * self.block:
             n = self.block if not self.n_total else min(self.block, self.n_total - self.step)
             t0 = self.step * self.dt_ns
+            if self.source == "measured" and not self._measured_covered(t0 + (n - 1) * self.dt_ns, now):
+                break
             self.pub_clock.publish(msgs.clock_msg(t0))
             self._release(n, t0)
             self.step += n
@@ -194,6 +230,8 @@ class AnemometerNode(TwinNode):
                 self.finish(0)
             return
         waited = (now - max(self.last_progress, self.last_release)) * 1e-9
+        if self.step - 1 <= self.acked:  # nothing in flight: waiting for input, not for the pipeline
+            return
         if waited > self.gap_s:
             lost = self.step - 1 - self.acked
             self.health.fault("lockstep", f"gap: steps {self.acked + 1}..{self.step - 1} not completed by "

@@ -282,6 +282,10 @@ class MeasuredBuffer:
         self.cnt[j] += 1
         return True
 
+    def behind(self, t_ns: int) -> list[str]:
+        """Sensors without an accepted sample at or after ``t_ns`` (never reported, late or silent)."""
+        return [i for i in self.ids if self.state[i].last_t is None or self.state[i].last_t < t_ns]
+
     def mean_vector(self, ok: np.ndarray) -> np.ndarray:
         """Vector-mean wind (3,) ENU over all accepted samples of the healthy sensors."""
         c = np.maximum(self.cnt[ok], 1)

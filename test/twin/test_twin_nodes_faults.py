@@ -238,3 +238,57 @@ def test_composed_mode_serves_observers_and_names_outside_publishers(ros_env, tm
         assert spin_until(ex, lambda: _has(diags, "structure", "in-process streams only"), 20.0)
         n = len(preds)
         assert spin_until(ex, lambda: len(preds) >= n + 5, 10.0)  # predictions went on throughout
+
+
+@pytest.mark.timeout(180)
+def test_lockstep_measured_source_waits_for_late_sensors(ros_env, tmp_path):
+    """Lockstep on measured (replayed) anemometers: a block is released only once every sensor has reached
+    it, however slowly the samples come; a sensor that stops is waited for measured_wait_s, then the block
+    goes without it (named on /diagnostics) and it is degraded as silent."""
+    from skewwind_ros import msgs
+    from skewwind_ros.msgs import DiagnosticArray, PointCloud2, Vector3Stamped
+    from skewwind_ros.nodes import qos
+    from skewwind_ros.twin import load_twin_config
+
+    cfg_path = small_config(tmp_path, duration_s=4.0, block_size=20)
+    dt = load_twin_config(cfg_path).dt_ns
+    common = node_args(cfg_path)
+    anem = common + ["-p", "source:=measured", "-p", "expected_nodes:=[aero_forces,structure]",
+                     "-p", "measured_wait_s:=1.0", "-p", "silent_timeout_s:=0.5", "-p", "window:=4",
+                     "-p", "gap_timeout_s:=60.0"]
+    nodes = [{"name": "structure", "node": "structure", "args": common},
+             {"name": "aero_forces", "node": "aero_forces", "args": common},
+             {"name": "anemometer", "node": "anemometer", "args": anem}]
+    with supervised(nodes, ros_env, tmp_path) as (sup, log), ros_node(ros_env) as (node, ex):
+        diags, fields = [], []
+        node.create_subscription(DiagnosticArray, "/diagnostics", diags.append, qos.RELIABLE)
+        node.create_subscription(PointCloud2, "/skewwind/wind/elements", fields.append, qos.LOCKSTEP)
+        pubs = {i: node.create_publisher(Vector3Stamped, f"/skewwind/anemometer/{i}", qos.LOCKSTEP)
+                for i in ("W1", "W2", "W3")}
+        assert spin_until(ex, lambda: all(p.get_subscription_count() >= 1 for p in pubs.values()), 60.0), \
+            log.getvalue()[-3000:]
+        spin_until(ex, lambda: False, 2.0)   # the pipeline is ready and waits: no sample yet, no block
+        assert not fields
+        rng = np.random.default_rng(1)
+
+        def send(k0, k1, ids):
+            for k in range(k0, k1):
+                for i in ids:
+                    pubs[i].publish(msgs.vector3_stamped(np.array([30.0, 0.0, 0.0]) + rng.standard_normal(3),
+                                                         k * dt, "enu"))
+
+        for b in range(2):                   # 2 blocks of samples, slower than the pipeline could go
+            send(20 * b, 20 * b + 20, ("W1", "W2", "W3"))
+            assert spin_until(ex, lambda b=b: len(fields) >= b + 1, 20.0), log.getvalue()[-3000:]
+            spin_until(ex, lambda: False, 0.4)
+            assert len(fields) == b + 1      # not one block ahead of the data
+        assert _has(diags, "anemometer/measured", "waiting for the first measured sample")
+        assert not _has(diags, "anemometer/W", "silent")
+        assert not _has(diags, "anemometer/measured", "had not reached")
+        send(40, 80, ("W1", "W2"))           # W3 stops: waited for, then released without it
+        assert spin_until(ex, lambda: len(fields) >= 4, 30.0), log.getvalue()[-3000:]
+        named = "['W3'] had not reached it"
+        assert spin_until(ex, lambda: _has(diags, "anemometer/measured", named), 10.0), \
+            sorted(set(_diag_texts(diags)))
+        assert spin_until(ex, lambda: _has(diags, "anemometer/W3", "silent"), 10.0)
+        assert all(np.all(np.isfinite(msgs.cloud_to_table(m))) for m in fields)
