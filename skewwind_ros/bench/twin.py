@@ -89,11 +89,11 @@ def ros_hop_floor(env: dict, duration_s: float, tmp: Path) -> dict:
     from skewwind_ros.bench._stalls import StallMonitor, latency_stats
     from skewwind_ros.msgs import PointCloud2
     from skewwind_ros.nodes import qos
+    from skewwind_ros.nodes.rosenv import apply_ros_environment
 
     out = tmp / "hop.npy"
     child = subprocess.Popen([sys.executable, "-c", _HOP_CHILD, str(out), str(duration_s + 6.0)], env=env)
-    old = {k: os.environ.get(k) for k in ("ROS_DOMAIN_ID", "ROS_AUTOMATIC_DISCOVERY_RANGE")}
-    os.environ.update({k: env[k] for k in old})
+    restore_env = apply_ros_environment(env)
     ctx = rclpy.Context()
     rclpy.init(context=ctx)
     try:
@@ -115,11 +115,7 @@ def ros_hop_floor(env: dict, duration_s: float, tmp: Path) -> dict:
         node.destroy_node()
     finally:
         rclpy.shutdown(context=ctx)
-        for k, v in old.items():
-            if v is None:
-                os.environ.pop(k, None)
-            else:
-                os.environ[k] = v
+        restore_env()
         try:
             child.wait(timeout=30)
         except subprocess.TimeoutExpired:
@@ -141,6 +137,7 @@ def _pipeline(cfg_path: Path, env: dict, mode: str, sim_s: float, aero_mode: str
     from skewwind_ros.msgs import PointCloud2
     from skewwind_ros.nodes import qos
     from skewwind_ros.nodes.lockstep import Readiness
+    from skewwind_ros.nodes.rosenv import apply_ros_environment
     from skewwind_ros.twin import load_twin_config
 
     cfg = load_twin_config(cfg_path)
@@ -164,8 +161,7 @@ def _pipeline(cfg_path: Path, env: dict, mode: str, sim_s: float, aero_mode: str
             *[a if not a.startswith(("block_size", "window", "expected", "duration_s", "gap_"))
               else f"anemometer:{a}" for a in anem[len(common):]]]}]
     sup = Supervisor(config_from_dict(spec, ROOT), env=env, echo=None)
-    old = {k: os.environ.get(k) for k in ("ROS_DOMAIN_ID", "ROS_AUTOMATIC_DISCOVERY_RANGE")}
-    os.environ.update({k: env[k] for k in old})
+    restore_env = apply_ros_environment(env)
     ctx = rclpy.Context()
     rclpy.init(context=ctx)
     node = rclpy.create_node("bench", context=ctx)
@@ -201,11 +197,7 @@ def _pipeline(cfg_path: Path, env: dict, mode: str, sim_s: float, aero_mode: str
         ex.remove_node(node)
         node.destroy_node()
         rclpy.shutdown(context=ctx)
-        for k, v in old.items():
-            if v is None:
-                os.environ.pop(k, None)
-            else:
-                os.environ[k] = v
+        restore_env()
     if mode == "lockstep":
         rows = sum(a[2] for a in arrivals)
         if rows < n_total or len(arrivals) < 2:

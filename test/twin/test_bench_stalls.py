@@ -60,3 +60,14 @@ def test_pipe_hop_floor_measures_a_real_hop():
     assert r["samples"] == 20
     assert 0.0 < r["lat_p50_ms"] <= r["lat_p99_ms"]
     assert 0.0 <= r["touched_pct"] <= 100.0
+
+
+def test_ros_environment_is_restored(monkeypatch):
+    from skewwind_ros.nodes.rosenv import apply_ros_environment
+
+    monkeypatch.setenv("ROS_DOMAIN_ID", "7")
+    monkeypatch.delenv("ROS_AUTOMATIC_DISCOVERY_RANGE", raising=False)
+    restore = apply_ros_environment({"ROS_DOMAIN_ID": "42", "ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST"})
+    assert os.environ["ROS_DOMAIN_ID"] == "42" and os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] == "LOCALHOST"
+    restore()
+    assert os.environ["ROS_DOMAIN_ID"] == "7" and "ROS_AUTOMATIC_DISCOVERY_RANGE" not in os.environ

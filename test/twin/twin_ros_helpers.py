@@ -5,7 +5,6 @@ from __future__ import annotations
 
 import contextlib
 import io
-import os
 from pathlib import Path
 import threading
 import time
@@ -58,9 +57,10 @@ def ros_node(env: dict, name: str = "collector"):
     import rclpy
     from rclpy.executors import SingleThreadedExecutor
 
-    old = {k: os.environ.get(k) for k in ("ROS_DOMAIN_ID", "ROS_AUTOMATIC_DISCOVERY_RANGE")}
-    os.environ["ROS_DOMAIN_ID"] = env["ROS_DOMAIN_ID"]
-    os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+    from skewwind_ros.nodes.rosenv import apply_ros_environment
+
+    restore_env = apply_ros_environment({"ROS_DOMAIN_ID": env["ROS_DOMAIN_ID"],
+                                         "ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST"})
     ctx = rclpy.Context()
     rclpy.init(context=ctx, domain_id=int(env["ROS_DOMAIN_ID"]))
     node = rclpy.create_node(name, context=ctx)
@@ -73,11 +73,7 @@ def ros_node(env: dict, name: str = "collector"):
         node.destroy_node()
         ex.shutdown()
         rclpy.shutdown(context=ctx)
-        for k, v in old.items():
-            if v is None:
-                os.environ.pop(k, None)
-            else:
-                os.environ[k] = v
+        restore_env()
 
 
 def spin_until(ex, cond, timeout: float, step: float = 0.02) -> bool:
