@@ -31,13 +31,16 @@ class Progress:
         self.cfg, self.n_total, self.stream = cfg, n_total, stream
         self.t0 = time.monotonic()
         self.last = 0.0
+        self.shown = -1  # last step count drawn
         self.tty = stream.isatty()
 
     def __call__(self, k: int, n: int | None = None, force: bool = False) -> None:
         now = time.monotonic()
+        if k == self.shown and (force or k >= self.n_total):
+            return  # already drawn (the final line stays as it was when the last step came in)
         if not force and now - self.last < (0.25 if self.tty else 5.0) and k < self.n_total:
             return
-        self.last = now
+        self.last, self.shown = now, k
         el = max(now - self.t0, 1e-9)
         sim = k * self.cfg.dt
         rtf = sim / el

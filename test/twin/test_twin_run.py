@@ -51,3 +51,19 @@ def test_run_composed_matches_the_summary_layout(tmp_path):
 def test_run_rejects_bad_options(tmp_path):
     r = _run(["--composed", "--duration", "-5", "--out", str(tmp_path)], dict(os.environ), 60)
     assert r.returncode == 2 and "duration_s" in r.stderr
+
+
+def test_progress_line_draws_the_final_state_once():
+    import io
+
+    from skewwind_ros.cli.run import Progress
+    from skewwind_ros.twin import load_twin_config
+
+    cfg = load_twin_config().replace(duration=10.0, spinup=0.0)
+    buf = io.StringIO()
+    p = Progress(cfg, cfg.n_steps, stream=buf)
+    p(cfg.n_steps // 2, force=True)
+    p(cfg.n_steps)
+    p(cfg.n_steps, force=True)      # the run's closing call: nothing new to draw
+    lines = buf.getvalue().splitlines()
+    assert len(lines) == 2 and lines[-1].startswith("[" + "#" * 30 + "]")
