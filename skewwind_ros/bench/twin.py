@@ -128,7 +128,8 @@ def ros_hop_floor(env: dict, duration_s: float, tmp: Path) -> dict:
 
 
 def _pipeline(cfg_path: Path, env: dict, mode: str, sim_s: float, aero_mode: str, block: int,
-              per_sample: bool, tmp: Path, live_s: float = 0.0, composed: bool = False) -> dict:
+              per_sample: bool, tmp: Path, live_s: float = 0.0, composed: bool = False,
+              pin_chain: bool = False) -> dict:
     import rclpy
     from rclpy.executors import SingleThreadedExecutor
 
@@ -147,11 +148,13 @@ def _pipeline(cfg_path: Path, env: dict, mode: str, sim_s: float, aero_mode: str
     anem = common + ["-p", f"block_size:={block}", "-p", f"per_sample_topics:={ps}", "-p", "window:=8",
                      "-p", "expected_nodes:=[aero_forces,structure,flutter_monitor,bench]",
                      "-p", f"duration_s:={sim_s if mode == 'lockstep' else 0.0}", "-p", "gap_timeout_s:=60.0"]
+    # as `skewwind run`: the non-linear feedback pair on one CPU (supervise.py, ``cpus``)
+    chain = {"cpus": [sorted(os.sched_getaffinity(0))[-1]]} if pin_chain else {}
     spec = {"nodes": [
-        {"name": "structure", "node": "structure", "args": common + [
+        {"name": "structure", "node": "structure", **chain, "args": common + [
             "-p", f"per_sample_topics:={ps}", "-p", "nodes_decimation:=0",
             "-p", f"gather_rows:={'false' if block == 1 and aero_mode == 'linear' else 'true'}"]},
-        {"name": "aero_forces", "node": "aero_forces", "args": common},
+        {"name": "aero_forces", "node": "aero_forces", "args": common, **chain},
         {"name": "flutter_monitor", "node": "flutter_monitor", "args": common},
         {"name": "anemometer", "node": "anemometer", "args": anem}], "log_dir": str(tmp / "logs")}
     if composed:  # the four nodes in one process / one executor (skewwind_ros.nodes.composed)
@@ -255,8 +258,11 @@ def main(argv: list[str] | None = None) -> int:
         lin_b = _cfg_file(tmp, spinup_s=0.0, duration_s=sim_b)
         r1 = _pipeline(lin_b, env, "lockstep", sim_b, "linear", 1, False, tmp)
         show("BASELINE lockstep linear, block 1 (per-step messages)", r1)
-        rnl = _pipeline(nl, env, "lockstep", sim_nl, "nonlinear", 1, False, tmp)
-        show("lockstep non-linear (per-step feedback), 4 processes", rnl)
+        show("lockstep non-linear (per-step feedback), 4 processes, unpinned",
+             _pipeline(nl, env, "lockstep", sim_nl, "nonlinear", 1, False, tmp))
+        rnl = _pipeline(nl, env, "lockstep", sim_nl, "nonlinear", 1, False, tmp,
+                        pin_chain=len(os.sched_getaffinity(0)) > 1)
+        show("lockstep non-linear, 4 processes, aero+structure on 1 CPU", rnl)
         show("lockstep non-linear, composed ROS (1 process)",
              _pipeline(nl, env, "lockstep", sim_nl, "nonlinear", 0, False, tmp, composed=True))
         from skewwind_ros.bench._stalls import pipe_hop_floor, timer_floor

@@ -79,6 +79,10 @@ def _run_lockstep(cfg: TwinConfig, cfg_path: str, args, out: Path) -> RunRecord:
     common = ["-p", "mode:=lockstep", "-p", f"config:={cfg_path}", "-p", f"seed:={cfg.seed}",
               "-p", f"aero_mode:={cfg.aero.mode}"]
     per_sample = "true" if args.per_sample_topics else "false"
+    # non-linear: aero_forces and structure pass every step back and forth, one at a time; on one CPU their
+    # wake-ups stay local (supervise.py, ``cpus``): ~10 % faster. Linear: they overlap, leave them free.
+    cpus = sorted(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else []
+    chain = {"cpus": [cpus[-1]]} if cfg.aero.mode == "nonlinear" and len(cpus) > 1 else {}
     spec = {
         "name": "skewwind_run",
         "log_dir": str(out / "logs"),
@@ -89,8 +93,8 @@ def _run_lockstep(cfg: TwinConfig, cfg_path: str, args, out: Path) -> RunRecord:
                                "-p", f"duration_s:={n_total * cfg.dt}", "-p", "gap_timeout_s:=30.0",
                                "-p", f"window:={args.window}",
                                "-p", "expected_nodes:=[aero_forces,structure,flutter_monitor,skewwind_run]"]},
-            {"name": "aero_forces", "node": "aero_forces", "args": common},
-            {"name": "structure", "node": "structure",
+            {"name": "aero_forces", "node": "aero_forces", "args": common, **chain},
+            {"name": "structure", "node": "structure", **chain,
              "args": common + ["-p", f"per_sample_topics:={per_sample}", "-p", "nodes_decimation:=0"]},
             {"name": "flutter_monitor", "node": "flutter_monitor", "args": common},
         ],

@@ -14,9 +14,16 @@ YAML schema (see launch/twin.supervise.yaml)::
         args: [-p, mode:=lockstep]            # optional extra ROS arguments
         respawn: true                         # restart on a crash (default true)
         required: false                       # if it exits on its own (code 0), stop everything
+        cpus: [1]                             # optional CPU affinity of the process (Linux)
 
 A crashed node (non-zero exit or signal, e.g. kill -9) is restarted after ``backoff_s`` with the
 environment variable ``SKEWWIND_RESTARTS`` set to its restart count (the node flags the gap in /diagnostics).
+``cpus`` pins a process (all its threads) to those CPUs. It pays in the non-linear (per-step feedback) mode:
+``aero_forces`` and ``structure`` hand every step back and forth and never compute at the same time, so on
+one CPU each wake-up stays on that CPU (no cross-CPU wake-up, which on a virtual machine is an interrupt
+through the hypervisor): 10 % more steps per second measured here (BENCHMARKS.md ``## twin``). In the
+linear mode they work on different blocks at once: leave them unpinned.
+
 A node that exits with code 2 refused its configuration (a bad parameter, named in its log): restarting it
 would only repeat the refusal, so it is not restarted and the supervisor stops everything and exits with 2.
 Ctrl-C / SIGTERM: every node gets SIGTERM, then SIGKILL after ``stop_timeout_s`` (default 5 s).
@@ -49,6 +56,7 @@ class NodeSpec:
     cmd: list[str]
     respawn: bool = True
     required: bool = False
+    cpus: tuple[int, ...] = ()
 
 
 @dataclass
@@ -100,7 +108,7 @@ def config_from_dict(raw: Any, base: Path, where: str = "<dict>",
         if name in seen:
             raise ValueError(f"{where}: nodes[{k}].name {name!r} is duplicated")
         seen.add(name)
-        bad = set(n) - {"name", "node", "cmd", "params", "args", "respawn", "required"}
+        bad = set(n) - {"name", "node", "cmd", "params", "args", "respawn", "required", "cpus"}
         if bad:
             raise ValueError(f"{where}: nodes[{k}] ({name}): unknown keys {sorted(bad)}")
         if ("node" in n) == ("cmd" in n):
@@ -120,7 +128,15 @@ def config_from_dict(raw: Any, base: Path, where: str = "<dict>",
         ros += [str(a) for a in args] + list(extra_args or [])
         if ros and ros[0] != "--ros-args":
             ros = ["--ros-args", *ros]
-        nodes.append(NodeSpec(name, cmd + ros, bool(n.get("respawn", True)), bool(n.get("required", False))))
+        cpus = n.get("cpus") or []
+        have = sorted(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else []
+        if not isinstance(cpus, list) or not all(type(c) is int for c in cpus):
+            raise ValueError(f"{where}: nodes[{k}] ({name}).cpus must be a list of CPU numbers, got {cpus!r}")
+        if cpus and (not have or set(cpus) - set(have)):
+            raise ValueError(f"{where}: nodes[{k}] ({name}).cpus {cpus}: not available here (this process "
+                             f"may use CPUs {have})")
+        nodes.append(NodeSpec(name, cmd + ros, bool(n.get("respawn", True)), bool(n.get("required", False)),
+                              tuple(cpus)))
     rs = raw.get("restart", {}) or {}
     env = {str(k): str(v) for k, v in (raw.get("env") or {}).items()}
     try:
@@ -202,6 +218,11 @@ class Supervisor:
         env["SKEWWIND_RESTARTS"] = str(p.restarts)
         p.popen = subprocess.Popen(p.spec.cmd, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
                                    stdin=subprocess.DEVNULL, start_new_session=True)
+        if p.spec.cpus:  # before the child's interpreter has started threads (they inherit the mask)
+            try:
+                os.sched_setaffinity(p.popen.pid, set(p.spec.cpus))
+            except OSError as exc:
+                self.note(f"{p.spec.name}: CPU affinity {list(p.spec.cpus)} not applied ({exc})")
         p.started_at = time.monotonic()
         t = threading.Thread(target=self._pump, args=(p.spec.name, p.popen.stdout), daemon=True)
         t.start()

@@ -156,3 +156,21 @@ def test_shipped_launch_file_is_valid():
     assert [n.name for n in cfg.nodes] == ["structure", "aero_forces", "flutter_monitor", "anemometer"]
     for n in cfg.nodes:
         assert "--params-file" in n.cmd
+
+
+@pytest.mark.timeout(60)
+def test_cpu_affinity_is_applied_and_validated():
+    cpu = sorted(os.sched_getaffinity(0))[-1]
+    cfg = _spec([{"name": "p", "cmd": ["python", "-c", TICKER, "p"], "cpus": [cpu]}])
+    out = io.StringIO()
+    sup = Supervisor(cfg, echo=out)
+    sup.start()
+    try:
+        assert _wait(lambda: "hello from p" in out.getvalue())
+        assert os.sched_getaffinity(sup.pid("p")) == {cpu}
+    finally:
+        sup.stop()
+    with pytest.raises(ValueError, match="not available here"):
+        _spec([{"name": "p", "cmd": ["python", "-c", "1"], "cpus": [4096]}])
+    with pytest.raises(ValueError, match="list of CPU numbers"):
+        _spec([{"name": "p", "cmd": ["python", "-c", "1"], "cpus": "0"}])
