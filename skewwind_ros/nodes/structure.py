@@ -8,6 +8,9 @@ Subscribes ``/skewwind/forces/elements``. Publishes, per received block (rows = 
 * ``/skewwind/predicted/sensors`` and ``/skewwind/predicted/nodes`` (batched PointCloud2 tables);
 * ``/skewwind/structure/motion`` (element motion at the block's last sample: the feedback of the
   non-linear mode and the step-completion signal of the lockstep protocol);
+* /diagnostics item ``latency`` (live mode): p50/p99/max over the last 60 s of the age of a sample when its
+  prediction is published (node wall clock minus the sample's stamp; the sample's own transport from the
+  anemometer included, the subscriber's not); WARN above ``latency_warn_s`` (p99);
 * latched: ``/skewwind/bridge/description`` (JSON), ``/skewwind/frames/bridge`` (TransformStamped enu ->
   bridge), ``/skewwind/frames/girder_nodes`` and ``/skewwind/frames/sensors`` (PoseArray in ``bridge``) — the
   static frames, since no tf2_msgs wheel exists for /tf_static.
@@ -24,6 +27,7 @@ never published.
 
 from __future__ import annotations
 
+from collections import deque
 import sys
 
 import numpy as np
@@ -54,6 +58,10 @@ class StructureNode(TwinNode):
         self.nodes_every = declare(self, "nodes_decimation", 1, "publish /skewwind/predicted/nodes every "
                                    "N-th "
                                    "block (0 = never)", range=(0, 100000))
+        self.latency_warn_s = declare(self, "latency_warn_s", 0.010, "live mode: WARN when the p99 age of a "
+                                      "sample at prediction (wall clock minus its stamp, last 60 s) exceeds "
+                                      "this", unit="s", range=(0.0001, 3600.0))
+        self._ages: deque[float] = deque(maxlen=max(1, int(round(60.0 / self.cfg.dt))))
         self.gather = declare(self, "gather_rows", True, "lockstep: gather one-step results into blocks of "
                               "twin.block_size before publishing the sensor table", read_only=True)
         self.layout = build_layout(self.cfg)
@@ -85,6 +93,21 @@ class StructureNode(TwinNode):
         self.readiness = Readiness(self, ready)
         self.health.ok("model", f"{self.model.n_modes} modes, {self.E} elements, {len(self.layout.sensors)} "
                        f"sensors; {self.cfg.aero.mode} aero; wave loads not modelled")
+
+    def _diag_tick(self) -> None:
+        """Live mode: the sample -> prediction age over the last 60 s as diagnostics item ``latency``."""
+        if self.mode == "live" and self._ages:
+            a = 1e3 * np.array(self._ages)
+            p50, p99, mx = (float(np.median(a)), float(np.percentile(a, 99)), float(a.max()))
+            vals = {"p50_ms": round(p50, 3), "p99_ms": round(p99, 3), "max_ms": round(mx, 3),
+                    "samples": int(a.size)}
+            text = (f"sample -> prediction age over the last {a.size} samples: p50 {p50:.1f} ms, "
+                    f"p99 {p99:.1f} ms")
+            if p99 > 1e3 * self.latency_warn_s:
+                self.health.fault("latency", f"{text} (above {1e3 * self.latency_warn_s:.1f} ms)", vals)
+            else:
+                self.health.ok("latency", text, vals)
+        super()._diag_tick()
 
     def _latched(self) -> None:
         L = self.layout
@@ -156,6 +179,8 @@ class StructureNode(TwinNode):
         else:  # live linear: the prediction first (latency); motion only for observers
             self._publish_sensors(out.sensors, t0)
             self.pub_motion.publish(motion)
+        if self.mode == "live":  # age of the block's newest sample when its prediction went out
+            self._ages.append(self.get_clock().now().nanoseconds * 1e-9 - t_last * 1e-9)
         self.blocks += 1
         if self.nodes_every and self.blocks % self.nodes_every == 0:
             self.pub_nodes.publish(msgs.table_to_cloud(out.nodes, msgs.TABLES[NODES_TOPIC].fields, t0,

@@ -238,6 +238,11 @@ def test_composed_mode_serves_observers_and_names_outside_publishers(ros_env, tm
         assert spin_until(ex, lambda: _has(diags, "structure", "in-process streams only"), 20.0)
         n = len(preds)
         assert spin_until(ex, lambda: len(preds) >= n + 5, 10.0)  # predictions went on throughout
+        # live mode: the structure reports the sample -> prediction age (p50/p99/max over the last 60 s)
+        lat = [s for arr in diags for s in arr.status if s.name.endswith("latency")]
+        assert lat and "p99" in lat[-1].message
+        vals = {kv.key: float(kv.value) for kv in lat[-1].values}
+        assert 0.0 < vals["p50_ms"] <= vals["p99_ms"] <= vals["max_ms"] < 5000.0 and vals["samples"] >= 5
 
 
 @pytest.mark.timeout(180)
