@@ -138,8 +138,8 @@ def _run_lockstep(cfg: TwinConfig, cfg_path: str, args, out: Path) -> RunRecord:
     stop = threading.Event()
     import signal
 
-    signal.signal(signal.SIGINT, lambda *_: stop.set())
-    signal.signal(signal.SIGTERM, lambda *_: stop.set())
+    for sig in (signal.SIGINT, signal.SIGTERM, signal.SIGHUP):
+        signal.signal(sig, lambda *_: stop.set())
     print(f"skewwind run: starting {len(NODES)} node processes in lockstep (logs: {out / 'logs'})",
           file=sys.stderr)
     sup.start()

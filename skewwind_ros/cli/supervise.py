@@ -26,7 +26,9 @@ linear mode they work on different blocks at once: leave them unpinned.
 
 A node that exits with code 2 refused its configuration (a bad parameter, named in its log): restarting it
 would only repeat the refusal, so it is not restarted and the supervisor stops everything and exits with 2.
-Ctrl-C / SIGTERM: every node gets SIGTERM, then SIGKILL after ``stop_timeout_s`` (default 5 s).
+Ctrl-C / SIGTERM / SIGHUP (terminal closed): every node gets SIGTERM, then SIGKILL after ``stop_timeout_s``
+(default 5 s). If the supervisor itself dies without that chance (kill -9), each node gets SIGTERM from the
+kernel (Linux parent-death signal), so no node is left running on its own.
 """
 
 from __future__ import annotations
@@ -160,6 +162,26 @@ class _Proc:
         self.finished = False
 
 
+def _die_with_parent():
+    """A ``preexec_fn`` asking the kernel to send the child SIGTERM when the supervisor dies (Linux
+    ``PR_SET_PDEATHSIG``; None elsewhere). The kernel ties it to the thread that started the child: start and
+    restart nodes from a thread that lives as long as they should (the supervisor's loop does)."""
+    if not sys.platform.startswith("linux"):
+        return None
+    import ctypes
+
+    try:
+        prctl = ctypes.CDLL(None, use_errno=True).prctl
+    except (OSError, AttributeError):
+        return None
+    PR_SET_PDEATHSIG = 1
+
+    def _set() -> None:
+        prctl(PR_SET_PDEATHSIG, int(signal.SIGTERM))
+
+    return _set
+
+
 class Supervisor:
     """Run, watch and restart a set of node processes (usable from Python: ``skewwind run`` does).
 
@@ -217,7 +239,8 @@ class Supervisor:
         env = dict(self.env)
         env["SKEWWIND_RESTARTS"] = str(p.restarts)
         p.popen = subprocess.Popen(p.spec.cmd, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
-                                   stdin=subprocess.DEVNULL, start_new_session=True)
+                                   stdin=subprocess.DEVNULL, start_new_session=True,
+                                   preexec_fn=_die_with_parent())
         if p.spec.cpus:  # before the child's interpreter has started threads (they inherit the mask)
             try:
                 os.sched_setaffinity(p.popen.pid, set(p.spec.cpus))
@@ -344,6 +367,6 @@ def main(argv: list[str] | None = None) -> int:
         sup.note(f"signal {signal.Signals(signum).name}: shutting down")
         stop.set()
 
-    signal.signal(signal.SIGINT, _h)
-    signal.signal(signal.SIGTERM, _h)
+    for sig in (signal.SIGINT, signal.SIGTERM, signal.SIGHUP):
+        signal.signal(sig, _h)
     return sup.run(stop)

@@ -174,3 +174,39 @@ def test_cpu_affinity_is_applied_and_validated():
         _spec([{"name": "p", "cmd": ["python", "-c", "1"], "cpus": [4096]}])
     with pytest.raises(ValueError, match="list of CPU numbers"):
         _spec([{"name": "p", "cmd": ["python", "-c", "1"], "cpus": "0"}])
+
+
+@pytest.mark.timeout(60)
+def test_nodes_do_not_outlive_a_killed_supervisor(tmp_path):
+    """kill -9 of the supervisor's process: its nodes get SIGTERM from the kernel (no orphan left)."""
+    pidfile = tmp_path / "pid"
+    code = (
+        "import io, sys, time\n"
+        "from pathlib import Path\n"
+        "from skewwind_ros.cli.supervise import Supervisor, config_from_dict\n"
+        f"cfg = config_from_dict({{'nodes': [{{'name': 't', 'cmd': ['python', '-c', {TICKER!r}, 't']}}]}}, "
+        "Path.cwd())\n"
+        "sup = Supervisor(cfg, echo=io.StringIO())\n"
+        "sup.start()\n"
+        f"Path({str(pidfile)!r}).write_text(str(sup.pid('t')))\n"
+        "time.sleep(60)\n")
+    parent = subprocess.Popen([sys.executable, "-c", code])
+    try:
+        assert _wait(lambda: pidfile.exists() and pidfile.read_text().strip() != "", 20.0)
+        child = int(pidfile.read_text())
+        os.kill(child, 0)                      # the node runs
+        parent.kill()
+        parent.wait(timeout=10)
+
+        def gone():
+            try:
+                os.kill(child, 0)
+            except ProcessLookupError:
+                return True
+            # a zombie re-parented to init also counts as ended
+            return Path(f"/proc/{child}/stat").read_text().split(")")[-1].split()[0] == "Z"
+
+        assert _wait(gone, 10.0), "the node outlived its supervisor"
+    finally:
+        if parent.poll() is None:
+            parent.kill()
