@@ -79,14 +79,14 @@ class TwinNode(Node):
         return self.create_subscription(msg_type, topic, callback, qos_profile)
 
     def _check_outside_publishers(self) -> None:
-        for sub in self._local_subs:
-            n = sub.outside_publishers()
-            if n:
-                self.health.fault("composed", f"{n} publisher(s) of {sub.topic} outside this process are not "
-                                  "received: in the composed mode the in-process producer owns this stream",
-                                  {"topic": sub.topic, "outside_publishers": n})
-            elif self.health.level("composed") not in ("OK", ""):
-                self.health.ok("composed", "in-process streams only")
+        outside = {sub.topic: n for sub in self._local_subs if (n := sub.outside_publishers())}
+        if outside:
+            named = ", ".join(f"{n} of {t}" for t, n in outside.items())
+            self.health.fault("composed", f"publisher(s) outside this process are not received ({named}): in "
+                              "the composed mode the in-process producer owns these streams",
+                              {"topics": ",".join(outside), "outside_publishers": sum(outside.values())})
+        elif self.health.level("composed") not in ("OK", ""):
+            self.health.ok("composed", "in-process streams only")
 
     def _diag_tick(self) -> None:
         self._check_outside_publishers()
