@@ -134,7 +134,7 @@ def _pipeline(cfg_path: Path, env: dict, mode: str, sim_s: float, aero_mode: str
     from rclpy.executors import SingleThreadedExecutor
 
     from skewwind_ros import msgs
-    from skewwind_ros.cli.supervise import Supervisor, config_from_dict
+    from skewwind_ros.cli.supervise import Supervisor, config_from_dict, feedback_pair_cpus
     from skewwind_ros.msgs import PointCloud2
     from skewwind_ros.nodes import qos
     from skewwind_ros.nodes.lockstep import Readiness
@@ -149,7 +149,7 @@ def _pipeline(cfg_path: Path, env: dict, mode: str, sim_s: float, aero_mode: str
                      "-p", "expected_nodes:=[aero_forces,structure,flutter_monitor,bench]",
                      "-p", f"duration_s:={sim_s if mode == 'lockstep' else 0.0}", "-p", "gap_timeout_s:=60.0"]
     # as `skewwind run`: the non-linear feedback pair on one CPU (supervise.py, ``cpus``)
-    chain = {"cpus": [sorted(os.sched_getaffinity(0))[-1]]} if pin_chain else {}
+    chain = feedback_pair_cpus() if pin_chain else {}
     spec = {"nodes": [
         {"name": "structure", "node": "structure", **chain, "args": common + [
             "-p", f"per_sample_topics:={ps}", "-p", "nodes_decimation:=0",
@@ -260,8 +260,7 @@ def main(argv: list[str] | None = None) -> int:
         show("BASELINE lockstep linear, block 1 (per-step messages)", r1)
         show("lockstep non-linear (per-step feedback), 4 processes, unpinned",
              _pipeline(nl, env, "lockstep", sim_nl, "nonlinear", 1, False, tmp))
-        rnl = _pipeline(nl, env, "lockstep", sim_nl, "nonlinear", 1, False, tmp,
-                        pin_chain=len(os.sched_getaffinity(0)) > 1)
+        rnl = _pipeline(nl, env, "lockstep", sim_nl, "nonlinear", 1, False, tmp, pin_chain=True)
         show("lockstep non-linear, 4 processes, aero+structure on 1 CPU", rnl)
         show("lockstep non-linear, composed ROS (1 process)",
              _pipeline(nl, env, "lockstep", sim_nl, "nonlinear", 0, False, tmp, composed=True))

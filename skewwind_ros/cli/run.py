@@ -64,7 +64,7 @@ def _run_lockstep(cfg: TwinConfig, cfg_path: str, args, out: Path) -> RunRecord:
     from rclpy.node import Node
 
     from skewwind_ros import msgs
-    from skewwind_ros.cli.supervise import Supervisor, config_from_dict
+    from skewwind_ros.cli.supervise import Supervisor, config_from_dict, feedback_pair_cpus
     from skewwind_ros.msgs import DiagnosticArray, PointCloud2
     from skewwind_ros.nodes import qos
     from skewwind_ros.nodes.lockstep import Readiness
@@ -81,8 +81,7 @@ def _run_lockstep(cfg: TwinConfig, cfg_path: str, args, out: Path) -> RunRecord:
     per_sample = "true" if args.per_sample_topics else "false"
     # non-linear: aero_forces and structure pass every step back and forth, one at a time; on one CPU their
     # wake-ups stay local (supervise.py, ``cpus``): ~10 % faster. Linear: they overlap, leave them free.
-    cpus = sorted(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else []
-    chain = {"cpus": [cpus[-1]]} if cfg.aero.mode == "nonlinear" and len(cpus) > 1 else {}
+    chain = feedback_pair_cpus() if cfg.aero.mode == "nonlinear" else {}
     spec = {
         "name": "skewwind_run",
         "log_dir": str(out / "logs"),

@@ -50,6 +50,18 @@ import yaml
 CONFIG_ERROR = 2
 
 
+def usable_cpus() -> list[int]:
+    """CPUs this process may run on ([] where the platform cannot tell or pin)."""
+    return sorted(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else []
+
+
+def feedback_pair_cpus() -> dict:
+    """Node-spec entry pinning the non-linear feedback pair (aero_forces, structure) to one CPU (the last
+    usable one; see the module doc on ``cpus``); {} on a single CPU or where pinning is unavailable."""
+    cpus = usable_cpus()
+    return {"cpus": [cpus[-1]]} if len(cpus) > 1 else {}
+
+
 @dataclass
 class NodeSpec:
     """One supervised process."""
@@ -131,9 +143,9 @@ def config_from_dict(raw: Any, base: Path, where: str = "<dict>",
         if ros and ros[0] != "--ros-args":
             ros = ["--ros-args", *ros]
         cpus = n.get("cpus") or []
-        have = sorted(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else []
         if not isinstance(cpus, list) or not all(type(c) is int for c in cpus):
             raise ValueError(f"{where}: nodes[{k}] ({name}).cpus must be a list of CPU numbers, got {cpus!r}")
+        have = usable_cpus() if cpus else []
         if cpus and (not have or set(cpus) - set(have)):
             raise ValueError(f"{where}: nodes[{k}] ({name}).cpus {cpus}: not available here (this process "
                              f"may use CPUs {have})")

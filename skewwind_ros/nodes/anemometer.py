@@ -179,7 +179,7 @@ class AnemometerNode(TwinNode):
         if self._waiting_since is None:
             self._waiting_since = now
         waited = (now - self._waiting_since) * 1e-9
-        if len(behind) == len(self.ids) and all(self.measured.state[i].last_t is None for i in behind):
+        if not self.measured.cnt.any():  # no sample accepted from any sensor yet
             if waited >= self.measured_wait_s and self.health.level("measured") != "WARN":
                 self.health.fault("measured", f"waiting for the first measured sample on "
                                   f"/skewwind/anemometer/{{{','.join(self.ids)}}} (no block released yet)")

@@ -113,7 +113,6 @@ class FlutterMonitorNode(TwinNode):
             self.health.pub.publish(arr)
             self.output_resumed()
 
-
     def close(self) -> None:
         """Stop the background solver (called by the runtime before the node is destroyed)."""
         self.stage.close()

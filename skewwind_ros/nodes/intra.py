@@ -49,12 +49,11 @@ class IntraProcess:
         self._subs: dict[str, list[Callable]] = {t: [] for t in self.topics}
         self._n_pubs: dict[str, int] = dict.fromkeys(self.topics, 0)
         self._queue: deque = deque()
-        self.delivered = 0
 
     def handles(self, topic: str) -> bool:
         return topic in self.topics
 
-    def publisher(self, node, pub, topic: str) -> LocalPublisher:
+    def publisher(self, pub, topic: str) -> LocalPublisher:
         self._n_pubs[topic] += 1
         return LocalPublisher(self, pub, topic)
 
@@ -75,14 +74,13 @@ class IntraProcess:
     def pending(self) -> bool:
         return bool(self._queue)
 
-    def drain(self, max_items: int | None = None) -> int:
+    def drain(self) -> int:
         """Run the queued deliveries present now (those they queue wait for the next call); returns how many
-        ran. ``max_items`` bounds the batch."""
-        n = len(self._queue) if max_items is None else min(max_items, len(self._queue))
+        ran."""
+        n = len(self._queue)
         for _ in range(n):
             cb, msg = self._queue.popleft()
             cb(msg)
-        self.delivered += n
         return n
 
 
@@ -102,13 +100,6 @@ class LocalPublisher:
         """Matched subscribers: the outside ones (middleware) plus the in-process ones."""
         return self.pub.get_subscription_count() + self.reg.local_subscribers(self.topic)
 
-    def wait_for_all_acked(self, timeout) -> bool:
-        return self.pub.wait_for_all_acked(timeout)
-
-    @property
-    def topic_name(self) -> str:
-        return self.pub.topic_name
-
 
 class LocalSubscription:
     """A stream subscription of the composed mode, fed by :class:`IntraProcess` (no middleware reader)."""
@@ -123,7 +114,3 @@ class LocalSubscription:
     def outside_publishers(self) -> int:
         """Publishers of the topic outside this process (not received in the composed mode)."""
         return max(0, self.node.count_publishers(self.topic) - self.reg.local_publishers(self.topic))
-
-    @property
-    def topic_name(self) -> str:
-        return self.topic

@@ -66,7 +66,7 @@ class TwinNode(Node):
         in-process hand-off for the streams the process both produces and consumes (:mod:`.intra`)."""
         pub = self.create_publisher(msg_type, topic, qos_profile)
         if self._intra is not None and self._intra.handles(topic):
-            return self._intra.publisher(self, pub, topic)
+            return self._intra.publisher(pub, topic)
         return pub
 
     def stream_subscription(self, msg_type, topic: str, callback, qos_profile):
