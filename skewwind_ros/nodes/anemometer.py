@@ -113,6 +113,7 @@ class AnemometerNode(TwinNode):
             self.acked = -1          # last completed step index
             self.started = False
             self._waiting_since: int | None = None  # measured source: wall time the next block began waiting
+            self._idle_since: int | None = None  # measured source: since when lockstep waits for any sample
             self.last_progress = self.steady.now().nanoseconds
             self.sub_motion = self.stream_subscription(PointCloud2, MOTION_TOPIC, self._on_motion,
                                                        self.stream)
@@ -176,14 +177,16 @@ class AnemometerNode(TwinNode):
                 self.health.ok("measured", "every anemometer has reached the released steps")
             self._waiting_since = None
             return True
-        if self._waiting_since is None:
-            self._waiting_since = now
-        waited = (now - self._waiting_since) * 1e-9
         if not self.measured.cnt.any():  # no sample accepted from any sensor yet
-            if waited >= self.measured_wait_s and self.health.level("measured") != "WARN":
+            self._idle_since = self._idle_since or now
+            if (now - self._idle_since) * 1e-9 >= self.measured_wait_s \
+                    and self.health.level("measured") != "WARN":
                 self.health.fault("measured", f"waiting for the first measured sample on "
                                   f"/skewwind/anemometer/{{{','.join(self.ids)}}} (no block released yet)")
             return False  # nothing measured yet: the clock does not start on an empty field
+        if self._waiting_since is None:  # the wait for the sensors behind starts once data flow
+            self._waiting_since = now
+        waited = (now - self._waiting_since) * 1e-9
         if waited < self.measured_wait_s:
             return False
         self.health.fault("measured", f"released the block ending at t={t_last_ns * 1e-9:.2f} s after "

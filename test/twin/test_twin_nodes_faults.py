@@ -282,8 +282,11 @@ def test_lockstep_measured_source_waits_for_late_sensors(ros_env, tmp_path):
                     pubs[i].publish(msgs.vector3_stamped(np.array([30.0, 0.0, 0.0]) + rng.standard_normal(3),
                                                          k * dt, "enu"))
 
+        send(0, 20, ("W1",))                 # one sensor first, after a long idle: wait for the others
+        spin_until(ex, lambda: False, 0.3)
+        assert not fields
         for b in range(2):                   # 2 blocks of samples, slower than the pipeline could go
-            send(20 * b, 20 * b + 20, ("W1", "W2", "W3"))
+            send(20 * b, 20 * b + 20, ("W2", "W3") if b == 0 else ("W1", "W2", "W3"))
             assert spin_until(ex, lambda b=b: len(fields) >= b + 1, 20.0), log.getvalue()[-3000:]
             spin_until(ex, lambda: False, 0.4)
             assert len(fields) == b + 1      # not one block ahead of the data
