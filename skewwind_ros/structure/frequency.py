@@ -16,6 +16,13 @@ Work per frequency (n_el elements, nm modes), instead of the dense 6N x 6N / 3N 
   Phi^T)`` (eqs. 136-137): Phi does not depend on frequency, so the 6N x 6N matrix is never formed.
 
 Frequencies are processed in chunks, so memory stays bounded for any number of frequencies.
+
+Grids: ``freqs_hz`` is either a plain array (trapezoidal rule, as eq. 136 on that grid) or a
+:class:`~skewwind_ros.structure.grid.FrequencyGrid` (default, ``freqs_hz=None``: ``response_grid`` from the
+in-wind modes), whose weights resolve every modal peak and whose nested coarser rule gives the error estimate
+in ``FDResult.convergence``. A linear grid is far from converged on lightly damped bridges (default bridge,
+first mode 0.0103 Hz, zeta ~3 % in wind: sigma_y 0.67 m at 32 linear frequencies, 1.14 m at 128, 1.72 m at
+512, converged 1.968 m).
 """
 
 from __future__ import annotations
@@ -26,6 +33,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from skewwind_ros.structure.aeroelastic import modal_buffeting_matrix
+from skewwind_ros.structure.grid import FrequencyGrid, as_grid, response_grid
 from skewwind_ros.theory.frames import block6
 
 EULER_GAMMA = 0.5772156649015329
@@ -81,6 +89,8 @@ class FDResult:
         acceleration std and displacement auto-spectra at sensors in their axes (None without sensors).
     node_spectra : (n_f, n_nodes, 6) if requested.
     duration_s : float (for the peak factors).
+    weights : (n_f,) quadrature weights used [Hz].
+    convergence : Convergence or None (a FrequencyGrid was used: error estimate of every std).
     """
 
     freqs_hz: np.ndarray
@@ -103,11 +113,60 @@ class FDResult:
     std_sensors_acc: np.ndarray | None = None
     S_sensors: np.ndarray | None = None
     node_spectra: np.ndarray | None = None
+    weights: np.ndarray | None = None
+    convergence: Convergence | None = None
 
 
-def _modal_matrix_at(X, nm: int, idx: slice, name: str):
+@dataclass
+class Convergence:
+    """Error estimate of the frequency integral, from the grid's nested coarser rule (structure/grid.py).
+
+    Attributes
+    ----------
+    grid : the FrequencyGrid.
+    std_rel_err, acc_rel_err : (n_nodes, 6) estimated relative error of the displacement and acceleration std
+        at every nodal DOF (Gs), ``|var - var_check| / (8 * 2 var)``; 0 where the std is 0.
+    sensor_rel_err, sensor_acc_rel_err : (n_s, 3) the same at the sensors (None without sensors).
+    significant : (n_nodes, 6) bool: DOFs whose std is at least 1e-3 of the largest of its kind
+        (translations, rotations); the maxima below are over these.
+    """
+
+    grid: FrequencyGrid
+    std_rel_err: np.ndarray
+    acc_rel_err: np.ndarray
+    significant: np.ndarray
+    sensor_rel_err: np.ndarray | None = None
+    sensor_acc_rel_err: np.ndarray | None = None
+
+    def max_err(self, what: str = "displacement", component: int | None = None) -> float:
+        """Largest estimated relative error of the std over the significant DOFs (of one component 0-5)."""
+        e = self.std_rel_err if what == "displacement" else self.acc_rel_err
+        m = self.significant.copy()
+        if component is not None:
+            m[:, [c for c in range(6) if c != component]] = False
+        return float(e[m].max()) if m.any() else 0.0
+
+    def report(self) -> str:
+        """Text: the grid and the estimated error of the std per component (displacement, acceleration)."""
+        comp = ("x", "y", "z", "rx", "ry", "rz")
+        lines = [f"FD grid: {self.grid.describe()}",
+                 "  estimated relative error of the std (nested rule on every third point, Richardson h^2), "
+                 "max over the nodes:"]
+        for what in ("displacement", "acceleration"):
+            parts = [f"{comp[c]} {100 * self.max_err(what, c):.2g} %" for c in range(6)
+                     if self.significant[:, c].any()]
+            lines.append(f"    {what:<12}: max {100 * self.max_err(what):.2g} % ({', '.join(parts)})")
+        return "\n".join(lines)
+
+
+def _modal_matrix_at(X, nm: int, idx: slice, name: str, fc: np.ndarray | None = None):
     if X is None:
         return None
+    if callable(X):
+        X = np.asarray(X(fc))
+        if X.shape != (fc.size, nm, nm):
+            raise ValueError(f"{name}(f): expected ({fc.size}, {nm}, {nm}), got {X.shape}")
+        return X
     X = np.asarray(X)
     if X.shape == (nm, nm):
         return X
@@ -116,8 +175,8 @@ def _modal_matrix_at(X, nm: int, idx: slice, name: str):
     raise ValueError(f"{name}: expected ({nm}, {nm}) or (n_f, {nm}, {nm}), got {X.shape}")
 
 
-def buffeting_response_fd(modal, A_b_el, S_aa: np.ndarray | Callable, freqs_hz, *, T_GsGw=None, K_ae=None,
-                          C_ae=None, duration_s: float = 600.0, mean_nodes=None, sensors=None,
+def buffeting_response_fd(modal, A_b_el, S_aa: np.ndarray | Callable, freqs_hz=None, *, T_GsGw=None,
+                          K_ae=None, C_ae=None, duration_s: float = 600.0, mean_nodes=None, sensors=None,
                           include_hydro: bool = True, keep_spectra: bool = True, node_spectra: bool = False,
                           chunk: int = 32, S_layout: str = "auto") -> FDResult:
     """Buffeting response spectra and statistics (eqs. 136-141).
@@ -135,9 +194,12 @@ def buffeting_response_fd(modal, A_b_el, S_aa: np.ndarray | Callable, freqs_hz, 
         ``skewwind_ros.wind.coherence.cross_spectral_blocks``, is accepted too) or ``(n_f, 3 n_el, 3 n_el)``
         with index ``3 e + c``; ``S_ij = E[conj(X_i) X_j]``. A callable is evaluated chunk by chunk
         (bounded memory).
-    freqs_hz : (n_f,) increasing frequencies >= 0 [Hz].
+    freqs_hz : (n_f,) increasing frequencies >= 0 [Hz] (trapezoidal rule), or a
+        :class:`~skewwind_ros.structure.grid.FrequencyGrid` (its weights; error estimate in
+        ``FDResult.convergence``), or None: :func:`~skewwind_ros.structure.grid.response_grid` of ``modal``
+        with ``K_ae``/``C_ae`` (then S_aa must be a callable and A_b_el constant).
     T_GsGw : (3, 3) or (n_el, 3, 3), optional.
-    K_ae, C_ae : ``(nm, nm)`` or ``(n_f, nm, nm)``, optional
+    K_ae, C_ae : ``(nm, nm)``, ``(n_f, nm, nm)`` or a callable ``f -> (n_f, nm, nm)``, optional
         Modal aeroelastic stiffness/damping (sign of eqs. 132-133: added), real or complex.
     duration_s : float
         Duration for the Davenport peak factors [s].
@@ -160,14 +222,18 @@ def buffeting_response_fd(modal, A_b_el, S_aa: np.ndarray | Callable, freqs_hz, 
     """
     br = modal.bridge
     n_el, nm = br.n_el, modal.n_modes
-    f, A = _checked_inputs(modal, A_b_el, freqs_hz, T_GsGw, duration_s, S_layout)
+    if freqs_hz is None:
+        freqs_hz = response_grid(modal, K_ae, C_ae, include_hydro=include_hydro)
+    f_in, w_grid, w_check, grid = as_grid(freqs_hz)
+    f, A = _checked_inputs(modal, A_b_el, f_in, T_GsGw, duration_s, S_layout)
     n_f = f.size
     freq_dep_W = A.ndim == 4
     W_const = None if freq_dep_W else modal_buffeting_matrix(modal, A)  # (nm, n_el, 3)
     Wt_const = None if freq_dep_W else np.ascontiguousarray(np.moveaxis(W_const, -1, 0))  # (3, nm, n_el)
 
-    w_int = trapezoid_weights(f)
+    w_int = trapezoid_weights(f) if w_grid is None else w_grid
     cov = np.zeros((3, nm, nm))
+    cov_chk = None if w_check is None else np.zeros((3, nm, nm))
     K0, C0 = np.asarray(modal.K_modal), np.asarray(modal.C_modal)
     off_diag = np.count_nonzero(C0 - np.diag(np.diag(C0))) + np.count_nonzero(K0 - np.diag(np.diag(K0)))
     coupled = K_ae is not None or C_ae is not None or off_diag > 0
@@ -181,8 +247,7 @@ def buffeting_response_fd(modal, A_b_el, S_aa: np.ndarray | Callable, freqs_hz, 
     node_S = np.empty((n_f, br.n_nodes * 6)) if node_spectra else None
     Phi = modal.phi_dof
 
-    for i0 in range(0, n_f, chunk):
-        sl = slice(i0, min(i0 + chunk, n_f))
+    for sl in _chunks(n_f, chunk, S_layout):
         fc = f[sl]
         S, blocks = _chunk_spectra(S_aa, sl, fc, n_el, S_layout)
         W = modal_buffeting_matrix(modal, A[sl]) if freq_dep_W else W_const  # ([nc,] nm, n_el, 3)
@@ -200,6 +265,10 @@ def buffeting_response_fd(modal, A_b_el, S_aa: np.ndarray | Callable, freqs_hz, 
         cov[0] += np.tensordot(wc, Re, axes=1)
         cov[1] += np.tensordot(wc * om**2, Re, axes=1)
         cov[2] += np.tensordot(wc * om**4, Re, axes=1)
+        if cov_chk is not None:
+            wk = w_check[sl]
+            cov_chk[0] += np.tensordot(wk, Re, axes=1)
+            cov_chk[2] += np.tensordot(wk * om**4, Re, axes=1)
         if sens_S is not None:
             sens_S[sl] = np.einsum("ki,fij,kj->fk", Ssens, Re, Ssens, optimize=True)
         if node_S is not None:
@@ -215,7 +284,46 @@ def buffeting_response_fd(modal, A_b_el, S_aa: np.ndarray | Callable, freqs_hz, 
         res.S_sensors = sens_S.reshape(n_f, len(sensors), 3)
     if node_S is not None:
         res.node_spectra = node_S.reshape(n_f, br.n_nodes, 6)
+    res.weights = w_int
+    if grid is not None:
+        res.convergence = _convergence(modal, grid, cov, cov_chk, sensors if sens_S is not None else None)
     return res
+
+
+def _convergence(modal, grid: FrequencyGrid, cov: np.ndarray, cov_chk: np.ndarray, sensors) -> Convergence:
+    """Estimated relative error of every std from the nested rule ((I - I_check) / 8, structure/grid.py)."""
+    Phi = modal.phi_dof
+
+    def rel(P, C, Cc):
+        v = np.einsum("ki,ij,kj->k", P, C, P, optimize=True)
+        vc = np.einsum("ki,ij,kj->k", P, Cc, P, optimize=True)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            return np.where(v > 0, np.abs(v - vc) / 16.0 / v, 0.0)
+
+    n = modal.bridge.n_nodes
+    e_d = rel(Phi, cov[0], cov_chk[0]).reshape(n, 6)
+    e_a = rel(Phi, cov[2], cov_chk[2]).reshape(n, 6)
+    sd = np.sqrt(np.maximum(np.einsum("ki,ij,kj->k", Phi, cov[0], Phi, optimize=True), 0.0)).reshape(n, 6)
+    sig = np.zeros_like(sd, dtype=bool)
+    for cols in ((0, 1, 2), (3, 4, 5)):
+        top = sd[:, cols].max()
+        sig[:, cols] = (sd[:, cols] >= 1e-3 * top) & (top > 0)
+    out = Convergence(grid=grid, std_rel_err=e_d, acc_rel_err=e_a, significant=sig)
+    if sensors is not None:
+        Ss = sensors.S.reshape(-1, modal.n_modes)
+        out.sensor_rel_err = rel(Ss, cov[0], cov_chk[0]).reshape(len(sensors), 3)
+        out.sensor_acc_rel_err = rel(Ss, cov[2], cov_chk[2]).reshape(len(sensors), 3)
+    return out
+
+
+def _chunks(n_f: int, chunk: int, S_layout: str) -> list[slice]:
+    """Slices of at most ``chunk`` frequencies; with ``S_layout='auto'`` no chunk of exactly 3 frequencies
+    (ambiguous between the block layouts) unless the whole grid has 3."""
+    chunk = max(1, int(chunk))
+    edges = list(range(0, n_f, chunk)) + [n_f]
+    if S_layout == "auto" and len(edges) > 2 and edges[-1] - edges[-2] == 3:
+        edges[-2] -= 1 if edges[-2] - edges[-3] > 4 else -1
+    return [slice(a, b) for a, b in zip(edges[:-1], edges[1:]) if b > a]
 
 
 def _checked_inputs(modal, A_b_el, freqs_hz, T_GsGw, duration_s, S_layout) -> tuple[np.ndarray, np.ndarray]:
@@ -287,8 +395,8 @@ def _coupled_response(modal, K0, C0, K_ae, C_ae, hydro: bool, sl: slice, fc: np.
     if hydro:
         dM, dC = modal.hydro(fc)
         Z += -(om**2)[:, None, None] * dM + 1j * om[:, None, None] * dC
-    Kc = _modal_matrix_at(K_ae, nm, sl, "K_ae")
-    Cc = _modal_matrix_at(C_ae, nm, sl, "C_ae")
+    Kc = _modal_matrix_at(K_ae, nm, sl, "K_ae", fc)
+    Cc = _modal_matrix_at(C_ae, nm, sl, "C_ae", fc)
     if Kc is not None:
         Z = Z + Kc
     if Cc is not None:
