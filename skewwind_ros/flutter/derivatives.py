@@ -35,6 +35,7 @@ from pathlib import Path
 
 import numpy as np
 from numpy.typing import ArrayLike
+from scipy.interpolate import PchipInterpolator
 
 from skewwind_ros import theory
 from skewwind_ros.flutter.circulation import theodorsen
@@ -48,6 +49,9 @@ __all__ = [
     "TabulatedDerivatives",
     "flat_plate_derivatives",
     "scanlan_to_paper",
+    "force_power",
+    "DAMPING_TYPE",
+    "INTERPOLATIONS",
     "load_derivative_csv",
     "write_derivative_csv",
 ]
@@ -56,6 +60,15 @@ __all__ = [
 NAMES: tuple[str, ...] = tuple(f"{g}{i}" for g in "PHA" for i in range(1, 7))
 #: Derivatives whose sign differs between Scanlan's and the paper's Ls convention (module docstring).
 PAPER_FLIPPED: frozenset[str] = frozenset({"P2", "P3", "P5", "P6", "H5", "H6", "A5", "A6"})
+#: Damping-type derivatives (force ~ K X omega-independent part): K X is what enters the forces; the others
+#: (stiffness type) enter as K^2 X.
+DAMPING_TYPE: frozenset[str] = frozenset(n for n in NAMES if n[1] in "125")
+INTERPOLATIONS = ("pchip", "linear")
+
+
+def force_power(name: str) -> int:
+    """1 for the damping-type derivatives (the forces carry K X), 2 for the stiffness type (K^2 X)."""
+    return 1 if name in DAMPING_TYPE else 2
 
 
 def _check_K(K: ArrayLike, who: str) -> np.ndarray:
@@ -201,7 +214,14 @@ class QuasiStaticDerivatives(Derivatives):
 
 @dataclass(frozen=True)
 class TabulatedDerivatives(Derivatives):
-    """Measured derivatives versus reduced velocity ``V_r = U/(f B) = 2 pi / K``, linearly interpolated.
+    """Measured derivatives versus reduced velocity ``V_r = U/(f B) = 2 pi / K``.
+
+    Between the table points the quantities that enter the forces are interpolated, ``K X`` for the
+    damping-type derivatives (P1, P2, P5, H1, H2, H5, A1, A2, A5) and ``K^2 X`` for the stiffness type (eqs.
+    68-69: ``1/2 rho U K B X omega-free`` and ``1/2 rho U^2 K^2 X``), by a shape-preserving monotone cubic
+    (PCHIP, Fritsch & Carlson 1980) in V_r: they are smooth and bounded in V_r (constant in the quasi-steady
+    limit), whereas X itself grows like V_r or V_r^2. On a flat-plate table at V_r = 1, 2, 4, ..., 20 the
+    section U_cr is then within 0.01 % of the analytic derivatives' (linear interpolation of X: -1 %).
 
     Parameters
     ----------
@@ -218,6 +238,9 @@ class TabulatedDerivatives(Derivatives):
         1/K and 1/K^2, the quasi-steady asymptote); below the first point hold the first values.
     source : str
         Where the numbers come from (shown in reports).
+    interpolation : {"pchip", "linear"}
+        "pchip" (default): PCHIP of ``K X`` / ``K^2 X`` in V_r (above); "linear": X linear in V_r (the
+        behaviour before issue 16, kept to reproduce earlier results).
     """
 
     V_r: np.ndarray = field(default_factory=lambda: np.zeros(0))
@@ -225,6 +248,7 @@ class TabulatedDerivatives(Derivatives):
     outside: str = "raise"
     source: str = ""
     name: str = "tabulated"
+    interpolation: str = "pchip"
 
     def __post_init__(self):
         Vr = np.asarray(self.V_r, dtype=float)
@@ -254,8 +278,18 @@ class TabulatedDerivatives(Derivatives):
                 "TabulatedDerivatives: outside must be 'raise', 'hold' or 'quasi-steady', "
                 f"got {self.outside!r}"
             )
+        if self.interpolation not in INTERPOLATIONS:
+            raise ValueError(f"TabulatedDerivatives: interpolation must be one of {INTERPOLATIONS}, "
+                             f"got {self.interpolation!r}")
         object.__setattr__(self, "V_r", Vr)
         object.__setattr__(self, "values", vals)
+        names = tuple(vals)
+        p = np.array([force_power(n) for n in names], float)
+        object.__setattr__(self, "_names", names)
+        object.__setattr__(self, "_power", p)
+        if names and self.interpolation == "pchip":
+            Y = np.stack([vals[n] for n in names], axis=-1) * (2.0 * np.pi / Vr[:, None]) ** p
+            object.__setattr__(self, "_pchip", PchipInterpolator(Vr, Y, axis=0, extrapolate=False))
 
     @property
     def K_range(self) -> tuple[float, float]:
@@ -275,23 +309,25 @@ class TabulatedDerivatives(Derivatives):
                 "choose outside='hold' or 'quasi-steady' to extrapolate explicitly"
             )
         Vc = np.clip(Vr, lo, hi)
-        out = {}
-        for n in NAMES:
-            if n not in self.values:
-                out[n] = np.zeros_like(Ka)
-                continue
-            y = np.interp(Vc, self.V_r, self.values[n])
-            if self.outside == "quasi-steady":
-                beyond = Vr > hi
-                # K X1 (or K^2 X3) constant beyond the last point: X(K) = X_end (K_end / K)^p
-                p = 1.0 if n[1] in "125" else 2.0
-                y = np.where(beyond, self.values[n][-1] * (Vr / hi) ** p, y)
-            out[n] = y
+        out = {n: np.zeros_like(Ka) for n in NAMES}
+        if not self._names:
+            return out
+        if self.interpolation == "pchip":
+            X = self._pchip(Vc) / (2.0 * np.pi / Vc[..., None]) ** self._power  # (..., n_names)
+        else:
+            X = np.stack([np.interp(Vc, self.V_r, self.values[n]) for n in self._names], axis=-1)
+        if self.outside == "quasi-steady":
+            # K X1 (or K^2 X3) constant beyond the last point: X(K) = X_end (V_r / V_r,end)^p
+            beyond = (Vr > hi)[..., None]
+            ends = np.array([self.values[n][-1] for n in self._names])
+            X = np.where(beyond, ends * (np.maximum(Vr, hi)[..., None] / hi) ** self._power, X)
+        for j, n in enumerate(self._names):
+            out[n] = X[..., j]
         return out
 
 
 def load_derivative_csv(
-    path: str | Path, outside: str = "raise", on_nan: str = "raise"
+    path: str | Path, outside: str = "raise", on_nan: str = "raise", interpolation: str = "pchip"
 ) -> TabulatedDerivatives:
     """Load a measured-derivative table.
 
@@ -303,7 +339,7 @@ def load_derivative_csv(
     Parameters
     ----------
     path : str or Path
-    outside : str
+    outside, interpolation : str
         See :class:`TabulatedDerivatives`.
     on_nan : {"raise", "interpolate"}
         Empty or NaN cells: "raise" names file, column and row; "interpolate" fills INTERIOR gaps linearly
@@ -336,7 +372,8 @@ def load_derivative_csv(
     if convention == "paper":
         values = scanlan_to_paper(values)
     return TabulatedDerivatives(
-        V_r=Vr, values=values, outside=outside, source=source or str(path), name=path.stem
+        V_r=Vr, values=values, outside=outside, source=source or str(path), name=path.stem,
+        interpolation=interpolation,
     )
 
 

@@ -3,7 +3,13 @@
 import numpy as np
 import pytest
 
-from skewwind_ros.flutter import flat_plate_derivatives, load_derivative_csv, scanlan_to_paper, theodorsen
+from skewwind_ros.flutter import (
+    critical_speed_section,
+    flat_plate_derivatives,
+    load_derivative_csv,
+    scanlan_to_paper,
+    theodorsen,
+)
 from skewwind_ros.flutter.derivatives import NAMES, PAPER_FLIPPED, TabulatedDerivatives, write_derivative_csv
 from skewwind_ros.flutter.flat_plate import theodorsen_complex_matrix
 
@@ -152,9 +158,39 @@ def test_flutter_table_roundtrip_and_interpolation(tmp_path):
     for n in ("H1", "H2", "H3", "H4", "A1", "A2", "A3", "A4"):
         np.testing.assert_allclose(got[n], exact[n], atol=1e-6)
     assert np.all(got["P1"] == 0)
-    # linear in V_r between points
-    mid = tab(2 * PI / 2.5)
+    # interpolation='linear' (the behaviour before issue 16): X linear in V_r between points
+    lin = load_derivative_csv(path, interpolation="linear")
+    mid = lin(2 * PI / 2.5)
     assert mid["H1"] == pytest.approx(0.5 * (got["H1"][1] + got["H1"][2]), rel=1e-12)
+    # default: K X1 / K^2 X3 by PCHIP in V_r; closer to the analytic value between the points
+    ex = flat_plate_derivatives(2 * PI / 2.5)
+    new = tab(2 * PI / 2.5)
+    for n in ("H1", "H2", "H3", "H4", "A1", "A2", "A3", "A4"):
+        assert abs(new[n] - ex[n]) <= abs(mid[n] - ex[n]) + 1e-12, n
+    with pytest.raises(ValueError, match="interpolation must be one of"):
+        TabulatedDerivatives(V_r=tab.V_r, values=tab.values, interpolation="cubic")
+
+
+def test_flutter_coarse_table_u_cr_error_before_and_after():
+    """Issue 16: a coarse flat-plate table (V_r = 1, 2, 4, 6, 8, 10, 14, 20) against the analytic Theodorsen
+    derivatives: linear interpolation of X under-predicts the section U_cr by about 1 %; PCHIP of K X1 and
+    K^2 X3 is within 0.02 %. Also shape preservation: K H1 between two points stays between their values."""
+    base = dict(m=15000.0, I=1.2e6, f_h=0.15, f_alpha=0.45, B=25.0, rho=1.25, U_max=130.0, n_speeds=40)
+    exact = critical_speed_section(**base).U_cr
+    Vr = np.array([1.0, 2.0, 4.0, 6.0, 8.0, 10.0, 14.0, 20.0])
+    fp = flat_plate_derivatives(2 * PI / Vr)
+    vals = {n: fp[n] for n in ("H1", "H2", "H3", "H4", "A1", "A2", "A3", "A4")}
+    err = {}
+    for how in ("linear", "pchip"):
+        tab = TabulatedDerivatives(V_r=Vr, values=vals, outside="hold", interpolation=how)
+        err[how] = critical_speed_section(**base, derivatives=tab).U_cr / exact - 1.0
+    assert -0.015 < err["linear"] < -0.007
+    assert abs(err["pchip"]) < 2e-4
+    tab = TabulatedDerivatives(V_r=Vr, values=vals, outside="hold")
+    Vq = np.linspace(10.0, 14.0, 41)
+    KH1 = 2 * PI / Vq * tab(2 * PI / Vq)["H1"]
+    lo, hi = sorted((2 * PI / 10.0 * fp["H1"][5], 2 * PI / 14.0 * fp["H1"][6]))
+    assert np.all((KH1 >= lo - 1e-12) & (KH1 <= hi + 1e-12))
 
 
 def test_flutter_table_outside_range(tmp_path):

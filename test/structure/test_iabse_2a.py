@@ -138,8 +138,7 @@ def test_the_literal_reading_is_the_19_percent(case):
 def test_flutter_speed_and_mode_9_in_wind(case):
     """U_cr within the benchmark's 1 % of 69.8 m/s (the peer code: 69.07 m/s on the same input); the
     in-wind frequency and damping of the first torsional mode (mode 9) within their tolerances (10 %, 15 %
-    at 68 m/s; the damping at 68 m/s, 1.2 m/s below flutter where it falls steeply, within 25 %: 0.0033
-    against 0.004)."""
+    at 68 m/s, 1.8 m/s below flutter)."""
     exp = case.case["expected"]
     r = critical_speed_bridge(case.modal_data(), case.self_excited(), U_max=150.0, beyond=None, n_speeds=75)
     assert r.U_cr == pytest.approx(exp["flutter"]["U_cr_m_s"], rel=exp["flutter"]["rel_tol"])
@@ -150,4 +149,4 @@ def test_flutter_speed_and_mode_9_in_wind(case):
         f = np.interp(U, r.U, r.freq[:, 8])
         z = np.interp(U, r.U, r.zeta[:, 8])
         assert f == pytest.approx(f_ref, rel=tol), U
-        assert z == pytest.approx(z_ref, rel=0.25 if U == 68 else tol), U
+        assert z == pytest.approx(z_ref, rel=tol), U
