@@ -22,11 +22,12 @@ The p-k solution, mode tracking, divergence detection and results are those of :
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+import weakref
 
 import numpy as np
 from scipy import optimize
 
-from skewwind_ros.flutter.derivatives import scanlan_to_paper
+from skewwind_ros.flutter.derivatives import NAMES, PAPER_FLIPPED, stacked_derivatives
 from skewwind_ros.flutter.model import SectionModel
 from skewwind_ros.flutter.pk import solve_pk
 from skewwind_ros.flutter.result import FlutterResult
@@ -196,16 +197,12 @@ class ModalAero:
         if r is not None:
             # one reduced frequency for the whole girder: 18 precomputed modal matrices per derivative
             if "basis" not in self._cache:
-                basis = self.se.unit_basis()
-                names = tuple(basis)
-                Kb = np.stack([self.modal.project(basis[n][0]) for n in names])
-                Cb = np.stack([self.modal.project(basis[n][1]) for n in names])
-                self._cache["basis"] = (names, Kb, Cb)
-            names, Kb, Cb = self._cache["basis"]
-            d = scanlan_to_paper(self.se.derivatives(r * om / lam))
-            dv = np.stack([np.asarray(d[n], float) for n in names], axis=-1)  # (..., 18)
+                self._cache["basis"] = _modal_basis(self.modal, self.se)
+            Kb, Cb = self._cache["basis"]  # (18, nm * nm), paper-convention signs folded in
+            dv = stacked_derivatives(self.se.derivatives, r * om / lam)  # (..., 18), Scanlan's convention
+            nm = self.modal.n_modes
             w = om[..., None, None]
-            return w * w * np.tensordot(dv, Kb, 1), w * np.tensordot(dv, Cb, 1)
+            return (w * w * (dv @ Kb).reshape(*om.shape, nm, nm), w * (dv @ Cb).reshape(*om.shape, nm, nm))
         K, C = self.se.matrices(lam, om)
         return self.modal.project(K), self.modal.project(C)
 
@@ -217,6 +214,30 @@ class ModalAero:
         K, C = self.modal_matrices(lam, omega)
         om = np.asarray(omega, dtype=float)[..., None, None]
         return -(K + 1j * om * C)
+
+
+#: Modal 18-derivative bases of recent (modal, self-excited model) pairs, keyed by their ids and checked by
+#: weak references (a repeated solve of the same bridge and wind field skips the projection).
+_BASIS_CACHE: dict = {}
+_BASIS_CACHE_SIZE = 16
+
+
+def _modal_basis(modal: ModalData, se):
+    """``(Kb, Cb)`` (18, nm * nm): the modal matrices of each unit derivative at omega = 1 (DerivativeSE
+    with one K for the girder), with the Scanlan -> paper sign of each derivative folded in; cached."""
+    key = (id(modal), id(se))
+    hit = _BASIS_CACHE.get(key)
+    if hit is not None and hit[0]() is modal and hit[1]() is se:
+        return hit[2]
+    Kn, Cn = se.unit_basis_stacked()
+    sign = np.array([-1.0 if n in PAPER_FLIPPED else 1.0 for n in NAMES])[:, None]
+    nm = modal.n_modes
+    basis = (sign * modal.project(Kn).reshape(len(NAMES), nm * nm),
+             sign * modal.project(Cn).reshape(len(NAMES), nm * nm))
+    if len(_BASIS_CACHE) >= _BASIS_CACHE_SIZE:
+        _BASIS_CACHE.pop(next(iter(_BASIS_CACHE)))
+    _BASIS_CACHE[key] = (weakref.ref(modal), weakref.ref(se), basis)
+    return basis
 
 
 def bridge_section_model(modal: ModalData, se, B_ref: float | None = None) -> SectionModel:

@@ -49,6 +49,7 @@ __all__ = [
     "TabulatedDerivatives",
     "flat_plate_derivatives",
     "scanlan_to_paper",
+    "stacked_derivatives",
     "force_power",
     "DAMPING_TYPE",
     "INTERPOLATIONS",
@@ -134,6 +135,17 @@ def flat_plate_derivatives(K: ArrayLike, a: float = 0.0) -> dict[str, np.ndarray
 def scanlan_to_paper(d: Mapping[str, ArrayLike]) -> dict[str, np.ndarray]:
     """Convert derivatives between Scanlan's and the paper's Ls convention (eqs. 65-69); an involution."""
     return {n: (-np.asarray(v) if n in PAPER_FLIPPED else np.asarray(v)) for n, v in d.items()}
+
+
+def stacked_derivatives(derivs, K: ArrayLike) -> np.ndarray:
+    """The 18 derivatives of ``derivs`` at K as one ``(..., 18)`` array in the order of :data:`NAMES`
+    (Scanlan's convention); uses ``derivs.stacked`` when the source has it (no dict)."""
+    fast = getattr(derivs, "stacked", None)
+    if fast is not None:
+        return fast(K)
+    d = derivs(K)
+    Ka = np.asarray(K, float)
+    return np.stack([np.broadcast_to(np.asarray(d.get(n, 0.0), float), Ka.shape) for n in NAMES], axis=-1)
 
 
 class Derivatives:
@@ -287,6 +299,8 @@ class TabulatedDerivatives(Derivatives):
         p = np.array([force_power(n) for n in names], float)
         object.__setattr__(self, "_names", names)
         object.__setattr__(self, "_power", p)
+        object.__setattr__(self, "_cols", np.array([NAMES.index(n) for n in names], int))
+        object.__setattr__(self, "_ends", np.array([vals[n][-1] for n in names]))
         if names and self.interpolation == "pchip":
             Y = np.stack([vals[n] for n in names], axis=-1) * (2.0 * np.pi / Vr[:, None]) ** p
             object.__setattr__(self, "_pchip", PchipInterpolator(Vr, Y, axis=0, extrapolate=False))
@@ -297,6 +311,11 @@ class TabulatedDerivatives(Derivatives):
         return 2.0 * np.pi / self.V_r[-1], 2.0 * np.pi / self.V_r[0]
 
     def __call__(self, K: ArrayLike) -> dict[str, np.ndarray]:
+        X = self.stacked(K)
+        return {n: X[..., i] for i, n in enumerate(NAMES)}
+
+    def stacked(self, K: ArrayLike) -> np.ndarray:
+        """All 18 derivatives at K as one ``(..., 18)`` array (order :data:`NAMES`; missing ones zero)."""
         Ka = _check_K(K, "TabulatedDerivatives")
         Vr = 2.0 * np.pi / Ka
         lo, hi = self.V_r[0], self.V_r[-1]
@@ -308,10 +327,10 @@ class TabulatedDerivatives(Derivatives):
                 f"(K={2 * np.pi / v:.4g}) is outside the table range [{lo:.4g}, {hi:.4g}]; "
                 "choose outside='hold' or 'quasi-steady' to extrapolate explicitly"
             )
-        Vc = np.clip(Vr, lo, hi)
-        out = {n: np.zeros_like(Ka) for n in NAMES}
+        out = np.zeros((*Ka.shape, len(NAMES)))
         if not self._names:
             return out
+        Vc = np.clip(Vr, lo, hi)
         if self.interpolation == "pchip":
             X = self._pchip(Vc) / (2.0 * np.pi / Vc[..., None]) ** self._power  # (..., n_names)
         else:
@@ -319,10 +338,8 @@ class TabulatedDerivatives(Derivatives):
         if self.outside == "quasi-steady":
             # K X1 (or K^2 X3) constant beyond the last point: X(K) = X_end (V_r / V_r,end)^p
             beyond = (Vr > hi)[..., None]
-            ends = np.array([self.values[n][-1] for n in self._names])
-            X = np.where(beyond, ends * (np.maximum(Vr, hi)[..., None] / hi) ** self._power, X)
-        for j, n in enumerate(self._names):
-            out[n] = X[..., j]
+            X = np.where(beyond, self._ends * (np.maximum(Vr, hi)[..., None] / hi) ** self._power, X)
+        out[..., self._cols] = X
         return out
 
 

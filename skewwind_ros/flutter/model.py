@@ -20,7 +20,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.linalg import eigh
 
-__all__ = ["DerivativeAero", "SectionModel", "quadratic_eig", "mac"]
+__all__ = ["DerivativeAero", "SectionModel", "quadratic_eig", "qep_newton", "mac"]
 
 
 _ROW = {"h": "H", "alpha": "A", "p": "P"}
@@ -129,20 +129,22 @@ class SectionModel:
         w2, V = eigh(self.K, self.M)
         return np.sqrt(np.maximum(w2, 0.0)), V
 
-    def eig(self, U: float, omega):
-        """Eigenvalues s (..., 2n) and unit displacement eigenvectors (..., n, 2n) of the p-k problem at
-        (U, omega); ``omega`` scalar or (m,) (one problem per frequency)."""
+    def qep(self, U: float, omega):
+        """The p-k quadratic eigenproblem's ``(M - M_a, C - C_a, K - K_a)`` at (U, omega), each (..., n, n)
+        for ``omega`` scalar or (m,)."""
         om = np.asarray(omega, dtype=float)
         if U > 0:
             Ma, Ca, Ka = self.aero.real_matrices(U, om)
         else:
             Ma = Ca = Ka = np.zeros((self.n, self.n))
         shape = (*om.shape, self.n, self.n)
-        return quadratic_eig(
-            np.broadcast_to(self.M - Ma, shape),
-            np.broadcast_to(self.C - Ca, shape),
-            np.broadcast_to(self.K - Ka, shape),
-        )
+        return (np.broadcast_to(self.M - Ma, shape), np.broadcast_to(self.C - Ca, shape),
+                np.broadcast_to(self.K - Ka, shape))
+
+    def eig(self, U: float, omega):
+        """Eigenvalues s (..., 2n) and unit displacement eigenvectors (..., n, 2n) of the p-k problem at
+        (U, omega); ``omega`` scalar or (m,) (one problem per frequency)."""
+        return quadratic_eig(*self.qep(U, omega))
 
 
 def quadratic_eig(M: np.ndarray, C: np.ndarray, K: np.ndarray):
@@ -165,6 +167,50 @@ def quadratic_eig(M: np.ndarray, C: np.ndarray, K: np.ndarray):
     X = V[..., :n, :]
     X = X / np.linalg.norm(X, axis=-2, keepdims=True)
     return s, X
+
+
+def qep_newton(M, C, K, s0, x0, tol: float = 1e-12, max_steps: int = 8):
+    """One eigenpair of ``(s^2 M + s C + K) x = 0`` near each start ``(s0, x0)``, batched (inverse iteration).
+
+    Nonlinear inverse iteration (Ruhe 1973): with ``T(s) = s^2 M + s C + K`` and the normalisation
+    ``v^H x = 1`` (``v = x0 / |x0|``), ``y = T(s)^-1 T'(s) x``, ``s <- s - 1 / (v^H y)``,
+    ``x <- y / (v^H y)``: Newton's method on the eigenpair, quadratically convergent at a simple eigenvalue,
+    one complex n x n solve per step instead of a 2n x 2n eigen-decomposition. It converges to the eigenvalue
+    whose eigenvector the start resembles and that lies near ``s0``; callers check the match and fall back to
+    :func:`quadratic_eig`.
+
+    Parameters
+    ----------
+    M, C, K : (m, n, n) real or complex.  s0 : (m,) complex.  x0 : (m, n) complex, non-zero.
+    tol : relative change of s that ends the iteration.  max_steps : iteration limit.
+
+    Returns
+    -------
+    s (m,), x (m, n) unit-norm, converged (m,) bool.
+    """
+    s = np.array(s0, dtype=complex)
+    v = np.array(x0, dtype=complex)
+    v = v / np.linalg.norm(v, axis=-1, keepdims=True)
+    x = v.copy()
+    ok = np.zeros(s.shape, bool)
+    for _ in range(max_steps):
+        ss = s[:, None, None]
+        T = ss * ss * M + ss * C + K
+        Tp = (2 * ss * M + C) @ x[..., None]
+        try:
+            y = np.linalg.solve(T, Tp)[..., 0]
+        except np.linalg.LinAlgError:  # exactly singular: s is an eigenvalue already
+            break
+        vy = np.einsum("mi,mi->m", np.conj(v), y)
+        good = np.isfinite(vy) & (np.abs(vy) > 0)
+        ds = np.where(good, 1.0 / np.where(good, vy, 1.0), 0.0)
+        s = s - ds
+        x = np.where(good[:, None], y / np.where(good, vy, 1.0)[:, None], x)
+        ok = good & (np.abs(ds) <= tol * np.maximum(np.abs(s), 1e-300))
+        if ok.all():
+            break
+    x = x / np.linalg.norm(x, axis=-1, keepdims=True)
+    return s, x, ok
 
 
 def mac(a: np.ndarray, b: np.ndarray) -> np.ndarray:

@@ -15,7 +15,7 @@ from __future__ import annotations
 import numpy as np
 from scipy import optimize
 
-from skewwind_ros.flutter.model import SectionModel, mac
+from skewwind_ros.flutter.model import SectionModel, mac, qep_newton
 from skewwind_ros.flutter.result import FlutterResult, classify_mode
 
 __all__ = ["solve_pk"]
@@ -60,16 +60,27 @@ def _pk_batch(
     om_old = np.full(nmode, np.nan)
     f_old = np.full(nmode, np.nan)
     n_real = np.zeros(nmode, int)
+    newton = _NEWTON and freq_dep and hasattr(model, "qep")
     for it in range(1, max_iter + 1):
         act = np.flatnonzero(~done)
-        s, X = model.eig(U, omega[act])  # (a, 2n), (a, n, 2n)
-        xp = x_prev[:, act].T  # (a, n)
-        m = np.abs(np.einsum("ai,aik->ak", np.conj(xp), X)) ** 2
-        dist = np.abs(s - s_prev[act, None]) / scale[act, None]
-        cost = (1.0 - m) + np.minimum(dist, 5.0) + np.where(s.imag < -1e-9 * omega_ref[act, None], 10.0, 0.0)
-        i = np.argmin(cost, axis=1)
-        ar = np.arange(act.size)
-        s_sel[act], x_sel[:, act], c_sel[act] = s[ar, i], X[ar, :, i].T, cost[ar, i]
+        full = act
+        if newton:
+            # one eigenpair per mode by inverse iteration from the current estimate; the modes where it is
+            # not a clear continuation of the previous eigenpair (poor match, non-oscillatory, not converged)
+            # take the full eigen-solution below
+            sn, xn, okn = qep_newton(*model.qep(U, omega[act]), s_sel[act], x_sel[:, act].T,
+                                     tol=max(1e-3 * tol, 1e-13))
+            cn = _match_cost(sn[:, None], xn[:, :, None], s_prev[act], x_prev[:, act].T, scale[act],
+                             omega_ref[act])[:, 0]
+            keep = okn & (cn < _NEWTON_COST) & (np.abs(sn.imag) >= 1e-3 * omega_ref[act])
+            s_sel[act[keep]], x_sel[:, act[keep]], c_sel[act[keep]] = sn[keep], xn[keep].T, cn[keep]
+            full = act[~keep]
+        if full.size:
+            s, X = model.eig(U, omega[full])  # (a, 2n), (a, n, 2n)
+            cost = _match_cost(s, X, s_prev[full], x_prev[:, full].T, scale[full], omega_ref[full])
+            i = np.argmin(cost, axis=1)
+            ar = np.arange(full.size)
+            s_sel[full], x_sel[:, full], c_sel[full] = s[ar, i], X[ar, :, i].T, cost[ar, i]
         g = np.maximum(np.abs(s_sel[act].imag), floor[act])
         f = g - omega[act]
         change[act] = np.abs(f) / np.maximum(omega[act], 1e-3 * omega_ref[act])
@@ -94,6 +105,22 @@ def _pk_batch(
         om_old[act], f_old[act] = om, f
         omega[act] = np.maximum(new, floor[act])
     return s_sel, x_sel, done, its, change, c_sel
+
+
+#: Match cost below which an inverse-iteration eigenpair is accepted without the full eigen-solution.
+_NEWTON_COST = 0.1
+#: Use inverse iteration (:func:`~skewwind_ros.flutter.model.qep_newton`) for frequency-dependent forces
+#: (False: a full eigen-solution at every p-k iteration, the behaviour before issue 16; tests compare both).
+_NEWTON = True
+
+
+def _match_cost(s, X, s_prev, x_prev, scale, omega_ref):
+    """Cost of candidate eigenpairs (s (a, k), X (a, n, k)) as continuations of (s_prev (a,), x_prev (a, n)):
+    ``1 - MAC + min(|s - s_prev| / scale, 5)``, plus 10 for a root in the lower half plane."""
+    m = np.abs(np.einsum("ai,aik->ak", np.conj(x_prev), X)) ** 2 / np.maximum(
+        np.einsum("ai,ai->a", np.conj(x_prev), x_prev).real[:, None], 1e-300)
+    dist = np.abs(s - s_prev[:, None]) / scale[:, None]
+    return (1.0 - m) + np.minimum(dist, 5.0) + np.where(s.imag < -1e-9 * omega_ref[:, None], 10.0, 0.0)
 
 
 #: Relative frequency tolerance of the p-k points on the damping curves (the critical point itself is refined

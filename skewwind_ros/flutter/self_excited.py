@@ -187,13 +187,18 @@ class DerivativeSE:
     def unit_basis(self):
         """Per-derivative element matrices at omega = 1: ``K_AE = omega^2 sum_n d_n Kn``,
         ``C_AE = omega sum_n d_n Cn`` (eqs. 68-69: U^2 K^2 = B^2 omega^2 and U K = B omega, so with one K
-        for all elements only the 18 derivative values depend on the frequency)."""
-        out = {}
-        K = self.B / self.U_ref
-        for n in theory.FLUTTER_DERIVATIVE_NAMES:
-            AD, ADd = theory.scanlan_matrices({n: 1.0}, self.U_ref, self.B, K, self.rho)
-            out[n] = theory.aeroelastic_matrices(AD, ADd, self.T_GsLs)
-        return out
+        for all elements only the 18 derivative values depend on the frequency). All 18 in one vectorised
+        pass; returns ``{name: (Kn, Cn)}`` with (n_el, 6, 6) arrays."""
+        Kn, Cn = self.unit_basis_stacked()
+        return {n: (Kn[i], Cn[i]) for i, n in enumerate(theory.FLUTTER_DERIVATIVE_NAMES)}
+
+    def unit_basis_stacked(self):
+        """:meth:`unit_basis` as two (18, n_el, 6, 6) arrays in the order of ``FLUTTER_DERIVATIVE_NAMES``."""
+        names = theory.FLUTTER_DERIVATIVE_NAMES
+        eye = np.eye(len(names))[:, :, None]  # (18, 18, 1): derivative i = 1 in problem i
+        AD, ADd = theory.scanlan_matrices({n: eye[:, j] for j, n in enumerate(names)}, self.U_ref, self.B,
+                                          self.B / self.U_ref, self.rho)
+        return theory.aeroelastic_matrices(AD, ADd, self.T_GsLs)
 
     def matrices(self, lam: float, omega):
         """(K_AE, C_AE) (..., n_el, 6, 6) per unit length in Gs; ``omega`` scalar or (m,) [rad/s]."""
