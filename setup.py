@@ -52,7 +52,8 @@ setup(
     name=package_name,
     version="0.1.0",
     packages=find_packages(exclude=["test", "test.*"]),
-    package_data={package_name: ["dashboard/static/*", "bag/schemas/*"]},
+    package_data={package_name: ["dashboard/static/*", "bag/schemas/*",
+                               "bag/interfaces/*/msg/*"]},  # tf2_msgs: /tf_static in bags
     data_files=[
         ("share/ament_index/resource_index/packages", ["resource/" + package_name]),
         ("share/" + package_name, ["package.xml"]),

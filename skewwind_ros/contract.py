@@ -37,6 +37,7 @@ __all__ = [
     "FLUTTER_POLAR_TOPIC", "DIAGNOSTICS_TOPIC", "CLOCK_TOPIC", "WIND_TOPIC", "BATCH_TOPIC", "FORCE_TOPIC",
     "MOTION_TOPIC", "SENSORS_TOPIC", "NODES_TOPIC", "READY_TOPIC", "ros_name", "ros_names",
     "MODAL_MODES_TOPIC", "MODAL_TRACKS_TOPIC", "MODAL_DRIFT_TOPIC",
+    "TF_STATIC_TOPIC",
 ]
 
 #: Prefix of every topic of the twin except ``/diagnostics`` and ``/clock``.
@@ -51,6 +52,8 @@ FRAMES_NODES_TOPIC = NAMESPACE + "frames/girder_nodes"
 FRAMES_SENSORS_TOPIC = NAMESPACE + "frames/sensors"
 #: Anemometer poses in Gs (latched).
 FRAMES_ANEMOMETERS_TOPIC = NAMESPACE + "frames/anemometers"
+#: All static frames in one tf2_msgs/TFMessage (latched; the tf2 convention's name; bag/tf_static.py).
+TF_STATIC_TOPIC = "/tf_static"
 
 # ------------------------------------------------------------------------------------------------ core
 #: JSON static description of the bridge (latched).
@@ -137,6 +140,7 @@ TOPICS: tuple[Topic, ...] = (
     Topic(FRAMES_NODES_TOPIC, _POSES, "latched"),
     Topic(FRAMES_SENSORS_TOPIC, _POSES, "latched"),
     Topic(FRAMES_ANEMOMETERS_TOPIC, _POSES, "latched"),
+    Topic(TF_STATIC_TOPIC, "tf2_msgs/msg/TFMessage", "latched"),
     Topic(DESCRIPTION_TOPIC, _STRING, "latched"),
     Topic(ANEMOMETER_TOPIC, "geometry_msgs/msg/Vector3Stamped", "sensor"),
     Topic(ACCELEROMETER_TOPIC, "sensor_msgs/msg/Imu", "sensor"),

@@ -16,7 +16,7 @@ from skewwind_ros import contract
 ROOT = Path(__file__).resolve().parents[1]
 DOC = ROOT / "docs" / "topics.md"
 #: a table row of docs/topics.md naming a topic: | `/name` | pkg/Name [(latched)] | ...
-_ROW = re.compile(r"^\| `(/[^`]+)` \| ([a-z_]+/[A-Za-z0-9]+)( \(latched\))? \|")
+_ROW = re.compile(r"^\| `(/[^`]+)` \| ([a-z][a-z0-9_]*/[A-Za-z0-9]+)( \(latched\))? \|")
 
 
 def _documented() -> dict[str, tuple[str, bool]]:

@@ -17,6 +17,14 @@ Provenance (metadata.yaml ``custom_data`` and the ``skewwind`` metadata record):
 parameter, the bridge id of a recorded ``/skewwind/bridge/description`` (the latched static description)
 goes into metadata.yaml at close.
 
+Static frames: where tf2_msgs has no Python bindings (here: no Kilted wheel) nothing publishes ``/tf_static``,
+so the recorder writes it itself: once it has recorded the twin's latched frames (``/skewwind/frames/*``) and
+the description, one ``tf2_msgs/msg/TFMessage`` on ``/tf_static`` (transient local, depth 1, as tf2's static
+broadcaster offers it) with every static frame (:mod:`skewwind_ros.bag.tf_static`), stamped with the log
+time of the first of them; at close with whatever part of them was recorded. Replays in Foxglove or RViz
+then place the bridge, the girder nodes and the sensors. With tf2_msgs installed the structure node
+publishes ``/tf_static`` and the recorder records it like any other topic.
+
 Log time of a message = the node's clock at reception (sim time with ``use_sim_time``), never earlier than
 the previous message of the same topic (readers that sort by log time then keep each topic's order; rmw
 receive stamps of a fast stream can step back slightly); publish time = the publisher's source timestamp
@@ -43,15 +51,26 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 from rclpy.serialization import deserialize_message
 from std_msgs.msg import String
 
+from skewwind_ros.bag import tf_static
 from skewwind_ros.bag.metadata import provenance
 from skewwind_ros.bag.schemas import message_class, normalize_type
 from skewwind_ros.bag.writer import BagWriter
-from skewwind_ros.contract import DESCRIPTION_TOPIC
+from skewwind_ros.contract import (
+    DESCRIPTION_TOPIC,
+    FRAMES_ANEMOMETERS_TOPIC,
+    FRAMES_BRIDGE_TOPIC,
+    FRAMES_NODES_TOPIC,
+    FRAMES_SENSORS_TOPIC,
+    TF_STATIC_TOPIC,
+)
 from skewwind_ros.nodes import parameters, runtime
 from skewwind_ros.nodes.dds_profile import apply_loopback_profile
 from skewwind_ros.nodes.diagnostics import Health
 
 _DEFAULT_EXCLUDE = r"^/(rosout|parameter_events)$"
+#: the latched topics /tf_static is made of (argument names of tf_static.static_transforms)
+_FRAME_PARTS = {FRAMES_BRIDGE_TOPIC: "bridge", DESCRIPTION_TOPIC: "description", FRAMES_NODES_TOPIC: "nodes",
+                FRAMES_SENSORS_TOPIC: "sensors", FRAMES_ANEMOMETERS_TOPIC: "anemometers"}
 
 
 def _regex_ok(v: str) -> str | None:
@@ -134,6 +153,10 @@ class Recorder(Node):
         self._flushed = 0
         self._rclock = self.get_clock()
         self._sim = bool(self.get_parameter("use_sim_time").value)
+        # recorded frame parts (topic -> (CDR, log time)) while /tf_static is still to be written; None: not
+        # ours to write (tf2_msgs is installed, so /tf_static is a topic of the graph)
+        self._tf_parts: dict[str, tuple[bytes, int]] | None = None if tf_static.tf2_msgs_available() else {}
+        self._types: dict[str, str] = {}
         self.create_timer(period, self._discover)
         self.create_timer(0.002, self._drain)
         self.create_timer(min(interval, 0.25), self._tick)
@@ -180,6 +203,7 @@ class Recorder(Node):
                 reliability=ReliabilityPolicy.RELIABLE if reliable else ReliabilityPolicy.BEST_EFFORT,
                 durability=DurabilityPolicy.TRANSIENT_LOCAL if latched else DurabilityPolicy.VOLATILE)
             cid = self.writer.add_topic(name, typ, qos=offered)
+            self._types[name] = typ
             self.counts[name] = 0
             sub = self.create_subscription(cls, name, self._make_cb(name, cid), qos, raw=True)
             self.subs[name] = sub
@@ -219,8 +243,46 @@ class Recorder(Node):
         self.total += 1
         if name == DESCRIPTION_TOPIC:
             self._note_description(data)
+        if name in _FRAME_PARTS:
+            self._note_frame(name, data, t)
         if self.max_messages and self.total >= self.max_messages:
             self._finish("max_messages reached")
+
+    def _note_frame(self, name: str, data: bytes, t: int) -> None:
+        """Keep a recorded frame part; write /tf_static once every part is there (see module docstring)."""
+        if self._tf_parts is None:
+            return
+        self._tf_parts.setdefault(name, (bytes(data), t))
+        if len(self._tf_parts) == len(_FRAME_PARTS):
+            self._write_tf_static()
+
+    def _write_tf_static(self) -> None:
+        """One TFMessage of the recorded frame parts on /tf_static (at most once; a part that cannot be read
+        is named on /diagnostics and left out)."""
+        parts, times = {}, []
+        for name, (data, t) in (self._tf_parts or {}).items():
+            try:
+                parts[_FRAME_PARTS[name]] = deserialize_message(data, message_class(self._types[name]))
+            except Exception as exc:  # noqa: BLE001 - a malformed part: left out, named
+                self.health.fault("tf_static", f"{name} left out of /tf_static: {exc}")
+                continue
+            times.append(t)
+        self._tf_parts = None
+        if "bridge" not in parts:
+            return
+        if "description" not in parts:  # the sensor poses have no names without it
+            parts.pop("sensors", None)
+            parts.pop("anemometers", None)
+        try:
+            frames = tf_static.static_transforms(**parts)
+        except ValueError as exc:
+            self.health.fault("tf_static", f"/tf_static not written: {exc}")
+            return
+        cid = self.writer.add_topic(TF_STATIC_TOPIC, tf_static.TF_MESSAGE_TYPE, qos=[tf_static.TF_STATIC_QOS])
+        self.writer.write(cid, tf_static.encode(frames), min(times))
+        self.counts[TF_STATIC_TOPIC] = 1
+        self.total += 1
+        self.get_logger().info(f"wrote {TF_STATIC_TOPIC} with {len(frames)} static frames")
 
     def _drain(self) -> None:
         """Take every queued message of every subscription (batch path: no executor overhead per message)."""
@@ -256,6 +318,8 @@ class Recorder(Node):
                 self.total += n
                 if name == DESCRIPTION_TOPIC:
                     self._note_description(data)
+                if name in _FRAME_PARTS:
+                    self._note_frame(name, data, last)
         if self.max_messages and self.total >= self.max_messages:
             self._finish("max_messages reached")
 
@@ -286,6 +350,8 @@ class Recorder(Node):
         while n != self.total:  # what the middleware delivered but no timer took yet (a stop under load)
             n = self.total
             self._drain()
+        if self._tf_parts:  # not every frame part came: /tf_static of the parts recorded
+            self._write_tf_static()
         path = self.writer.close()
         print(f"[recorder] wrote {self.total} messages on {len(self.counts)} topics to {path}", flush=True)
         for name, n in sorted(self.counts.items()):

@@ -19,8 +19,10 @@ Subscribes ``/skewwind/forces/elements``. Publishes, per received block (rows = 
   same 60 s (one scheduling wake-up per hop: anemometer -> aero_forces -> structure; on a machine whose CPUs
   stall, BENCHMARKS.md ``## twin``, that floor alone exceeds 10 ms);
 * latched: ``/skewwind/bridge/description`` (JSON), ``/skewwind/frames/bridge`` (TransformStamped enu ->
-  bridge), ``/skewwind/frames/girder_nodes`` and ``/skewwind/frames/sensors`` (PoseArray in ``bridge``) — the
-  static frames, since no tf2_msgs wheel exists for /tf_static.
+  bridge), ``/skewwind/frames/girder_nodes``, ``/skewwind/frames/sensors`` and
+  ``/skewwind/frames/anemometers`` (PoseArray in ``bridge``) — the static frames in standard types — and,
+  when tf2_msgs is installed, ``/tf_static`` (one TFMessage with every static frame,
+  :mod:`skewwind_ros.bag.tf_static`; without tf2_msgs the recorder writes the same message into its bags).
 
 In linear mode the modal system carries the aeroelastic K_AE/C_AE of the configured mean wind on its left-hand
 side (the forces it receives are buffeting only).
@@ -46,6 +48,7 @@ import time
 import numpy as np
 
 from skewwind_ros import msgs
+from skewwind_ros.bag import schemas, tf_static
 from skewwind_ros.contract import (
     DESCRIPTION_TOPIC,
     FORCE_TOPIC,
@@ -56,6 +59,7 @@ from skewwind_ros.contract import (
     MOTION_TOPIC,
     NODES_TOPIC,
     SENSORS_TOPIC,
+    TF_STATIC_TOPIC,
     sensor_topic,
 )
 from skewwind_ros.msgs import Imu, PointCloud2, PointStamped, PoseArray, String, TransformStamped, qos
@@ -195,19 +199,29 @@ class StructureNode(TwinNode):
 
     def _latched(self) -> None:
         L = self.layout
+        desc_json = description(self.cfg, L)
         desc = self.create_publisher(String, DESCRIPTION_TOPIC, qos.LATCHED)
-        desc.publish(msgs.json_string(description(self.cfg, L)))
-        pb = self.create_publisher(TransformStamped, FRAMES_BRIDGE_TOPIC, qos.LATCHED)
-        pb.publish(msgs.transform_stamped("enu", "bridge", L.origin_enu, L.T_EnuGs, 0))
-        pn = self.create_publisher(PoseArray, FRAMES_NODES_TOPIC, qos.LATCHED)
-        pn.publish(msgs.pose_array(L.node_xyz, L.node_T_GsLs, 0, "bridge"))
-        ps = self.create_publisher(PoseArray, FRAMES_SENSORS_TOPIC, qos.LATCHED)
-        ps.publish(msgs.pose_array(np.array([s.xyz for s in L.sensors]).reshape(-1, 3),
-                                   np.array([s.T_GsS for s in L.sensors]).reshape(-1, 3, 3), 0, "bridge"))
-        pa = self.create_publisher(PoseArray, FRAMES_ANEMOMETERS_TOPIC, qos.LATCHED)
-        pa.publish(msgs.pose_array(np.array([s.xyz for s in L.anemometers]).reshape(-1, 3),
-                                   np.array([s.T_GsS for s in L.anemometers]).reshape(-1, 3, 3), 0, "bridge"))
-        self._keep = (desc, pb, pn, ps, pa)
+        desc.publish(msgs.json_string(desc_json))
+        bridge = msgs.transform_stamped("enu", "bridge", L.origin_enu, L.T_EnuGs, 0)
+        nodes = msgs.pose_array(L.node_xyz, L.node_T_GsLs, 0, "bridge")
+        sensors = msgs.pose_array(np.array([s.xyz for s in L.sensors]).reshape(-1, 3),
+                                  np.array([s.T_GsS for s in L.sensors]).reshape(-1, 3, 3), 0, "bridge")
+        anems = msgs.pose_array(np.array([s.xyz for s in L.anemometers]).reshape(-1, 3),
+                                np.array([s.T_GsS for s in L.anemometers]).reshape(-1, 3, 3), 0, "bridge")
+        self._keep = [desc]
+        for typ, topic, m in ((TransformStamped, FRAMES_BRIDGE_TOPIC, bridge),
+                              (PoseArray, FRAMES_NODES_TOPIC, nodes),
+                              (PoseArray, FRAMES_SENSORS_TOPIC, sensors),
+                              (PoseArray, FRAMES_ANEMOMETERS_TOPIC, anems)):
+            pub = self.create_publisher(typ, topic, qos.LATCHED)
+            pub.publish(m)
+            self._keep.append(pub)
+        if tf_static.tf2_msgs_available():  # all static frames in one TFMessage, as tf2 does
+            pub = self.create_publisher(schemas.message_class(tf_static.TF_MESSAGE_TYPE), TF_STATIC_TOPIC,
+                                        qos.LATCHED)
+            frames = tf_static.static_transforms(bridge, desc_json, nodes, sensors, anems)
+            pub.publish(tf_static.encode(frames))
+            self._keep.append(pub)
 
     def _publish_sensors(self, rows: np.ndarray, t0: int) -> None:
         """Batched sensor table. Lockstep with one-step force messages (non-linear mode): rows are gathered
