@@ -19,16 +19,17 @@ from dataclasses import dataclass, field
 import datetime as _dt
 import hashlib
 import json
+import os
 from pathlib import Path
 from typing import Any
 
 import yaml
 
 from skewwind_ros import __version__
-from skewwind_ros.configkit import ConfigError, YamlLimits, load_yaml
+from skewwind_ros.configkit import ConfigError, YamlLimits, load_yaml, share_dirs
 
 __all__ = ["qos_to_dict", "qos_yaml", "provenance", "dump_yaml", "write_metadata_yaml", "read_metadata_yaml",
-           "Declared", "DEFAULT_QOS", "METADATA_VERSION", "MAX_METADATA_BYTES"]
+           "Declared", "DEFAULT_QOS", "METADATA_VERSION", "MAX_METADATA_BYTES", "config_label"]
 
 #: rosbag2 metadata.yaml version written (the newest the rosbags library reads and writes).
 METADATA_VERSION = 9
@@ -112,6 +113,19 @@ def provenance(config: Any = None, seed: int | None = None, bridge_id: str | Non
     for k, v in extra.items():
         out[str(k)] = v if isinstance(v, str) else json.dumps(v, default=str)
     return out
+
+
+def config_label(path: str | os.PathLike[str]) -> str:
+    """How provenance names a configuration file, with nothing machine-specific in it: the path relative to
+    the package's share folder (``config/twin.yaml``, the same in a clone, a pip and a colcon install) when
+    the file is inside one, else its file name (the content is identified by its SHA-256 beside it)."""
+    p = Path(path).resolve()
+    for d in share_dirs():
+        try:
+            return p.relative_to(d.resolve()).as_posix()
+        except ValueError:
+            continue
+    return p.name
 
 
 class _NoAliasDumper(yaml.SafeDumper):

@@ -32,9 +32,10 @@ import numpy as np
 from rclpy.serialization import serialize_message
 
 from skewwind_ros import msgs
-from skewwind_ros.bag.metadata import provenance
+from skewwind_ros.bag import tf_static
+from skewwind_ros.bag.metadata import config_label, provenance
 from skewwind_ros.bag.writer import BagWriter
-from skewwind_ros.contract import DESCRIPTION_TOPIC, sensor_topic
+from skewwind_ros.contract import DESCRIPTION_TOPIC, TF_STATIC_TOPIC, sensor_topic
 from skewwind_ros.twin import Twin, description, load_twin_config
 from skewwind_ros.twin.config import default_config_path
 from skewwind_ros.twin.structure_stage import modal_of
@@ -126,7 +127,9 @@ def generate_sample_bag(out: str | os.PathLike[str], *, config: str | os.PathLik
     t0_ns = int(round(t_start.timestamp())) * 1_000_000_000
     n_spin, n_total = cfg.n_spinup, cfg.n_steps
     params = {
-        "twin_config": str(cfg_path), "bridge_id": L.bridge.id, "seed": int(seed), "duration_s": duration_s,
+        # the config by its share-relative path (and hash below), never this machine's absolute path
+        "twin_config": config_label(cfg_path), "bridge_id": L.bridge.id, "seed": int(seed),
+        "duration_s": duration_s,
         "spinup_s": cfg.spinup, "twin_rate_hz": fs_twin, "rate_hz": rate_hz, "noise_std": nz,
         "start_utc": start_utc, "aero_mode": cfg.aero.mode, "aero_model": cfg.aero.model,
         "wind": cfg.wind,
@@ -142,6 +145,9 @@ def generate_sample_bag(out: str | os.PathLike[str], *, config: str | os.PathLik
     w.add_topic(DESCRIPTION_TOPIC, "std_msgs/msg/String", qos=[{"durability": "transient_local",
                                                                            "depth": 1}])
     w.write(DESCRIPTION_TOPIC, msgs.json_string(desc), t0_ns)
+    w.add_topic(TF_STATIC_TOPIC, tf_static.TF_MESSAGE_TYPE, qos=[tf_static.TF_STATIC_QOS])
+    w.write(TF_STATIC_TOPIC, tf_static.encode(tf_static.static_transforms(
+        description=desc, **tf_static.frame_messages(L, t0_ns))), t0_ns)
     ch = _add_topics(w, L)
     k = 0
     written = 0

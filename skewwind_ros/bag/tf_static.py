@@ -20,6 +20,7 @@ tf2's convention for static transforms: one message holding every transform, on 
 transient-local topic of depth 1 (:data:`TF_STATIC_QOS`), so a late subscriber (or a bag reader starting
 anywhere) gets all frames at once.
 
+:func:`frame_messages` builds those messages from a twin layout (the structure node's and the sample bag's).
 Without tf2_msgs Python bindings (no Kilted wheel exists) the message is serialised from its ``.msg``
 schema (:func:`encode`: the CDR encoder of ``mcap_ros2`` on the schema text of
 :func:`skewwind_ros.bag.schemas.message_definition`; the tf2_msgs interface files ship in
@@ -34,13 +35,15 @@ import json
 from typing import Any
 
 from mcap_ros2._dynamic import serialize_dynamic
+import numpy as np
 
+from skewwind_ros import msgs
 from skewwind_ros.bag import schemas
 from skewwind_ros.bag.metadata import DEFAULT_QOS
 from skewwind_ros.contract import TF_STATIC_TOPIC
 
 __all__ = ["TF_STATIC_TOPIC", "TF_MESSAGE_TYPE", "TF_STATIC_QOS", "NODE_FRAME", "static_transforms",
-           "encode", "tf2_msgs_available"]
+           "encode", "tf2_msgs_available", "frame_messages"]
 
 #: its message type
 TF_MESSAGE_TYPE = "tf2_msgs/msg/TFMessage"
@@ -110,6 +113,21 @@ def static_transforms(bridge: Any, description: Any = None, nodes: Any = None, s
             out += [_pose_transform(arr.header.frame_id, sid, arr.header, p)
                     for sid, p in zip(ids, arr.poses)]
     return out
+
+
+def frame_messages(layout: Any, t_ns: int = 0) -> dict[str, Any]:
+    """The latched frame messages of a twin layout (``bridge``, ``nodes``, ``sensors``, ``anemometers``: the
+    keyword arguments of :func:`static_transforms`), as the structure node publishes them.
+
+    ``layout``: :class:`skewwind_ros.twin.Layout` (origin [m] and T_EnuGs; node positions [m] and local axes
+    in Gs; each sensor's position [m] and axes T_GsS)."""
+    def poses(items):
+        return msgs.pose_array(np.array([s.xyz for s in items]).reshape(-1, 3),
+                               np.array([s.T_GsS for s in items]).reshape(-1, 3, 3), t_ns, "bridge")
+
+    return {"bridge": msgs.transform_stamped("enu", "bridge", layout.origin_enu, layout.T_EnuGs, t_ns),
+            "nodes": msgs.pose_array(layout.node_xyz, layout.node_T_GsLs, t_ns, "bridge"),
+            "sensors": poses(layout.sensors), "anemometers": poses(layout.anemometers)}
 
 
 @cache

@@ -52,7 +52,7 @@ from rclpy.serialization import deserialize_message
 from std_msgs.msg import String
 
 from skewwind_ros.bag import tf_static
-from skewwind_ros.bag.metadata import provenance
+from skewwind_ros.bag.metadata import config_label, provenance
 from skewwind_ros.bag.schemas import message_class, normalize_type
 from skewwind_ros.bag.writer import BagWriter
 from skewwind_ros.contract import (
@@ -133,7 +133,7 @@ class Recorder(Node):
         prov = provenance(config=cfg, seed=None if seed < 0 else seed, bridge_id=bridge or None,
                           recorder="skewwind_ros recorder node")
         if cfg is not None:
-            prov["config_file"] = str(config)
+            prov["config_file"] = config_label(config)
             prov["config_sha256"] = hashlib.sha256(cfg).hexdigest()
         try:
             self.writer = BagWriter(self.output, compression=comp, chunk_size=chunk,

@@ -202,24 +202,19 @@ class StructureNode(TwinNode):
         desc_json = description(self.cfg, L)
         desc = self.create_publisher(String, DESCRIPTION_TOPIC, qos.LATCHED)
         desc.publish(msgs.json_string(desc_json))
-        bridge = msgs.transform_stamped("enu", "bridge", L.origin_enu, L.T_EnuGs, 0)
-        nodes = msgs.pose_array(L.node_xyz, L.node_T_GsLs, 0, "bridge")
-        sensors = msgs.pose_array(np.array([s.xyz for s in L.sensors]).reshape(-1, 3),
-                                  np.array([s.T_GsS for s in L.sensors]).reshape(-1, 3, 3), 0, "bridge")
-        anems = msgs.pose_array(np.array([s.xyz for s in L.anemometers]).reshape(-1, 3),
-                                np.array([s.T_GsS for s in L.anemometers]).reshape(-1, 3, 3), 0, "bridge")
+        fm = tf_static.frame_messages(L)
         self._keep = [desc]
-        for typ, topic, m in ((TransformStamped, FRAMES_BRIDGE_TOPIC, bridge),
-                              (PoseArray, FRAMES_NODES_TOPIC, nodes),
-                              (PoseArray, FRAMES_SENSORS_TOPIC, sensors),
-                              (PoseArray, FRAMES_ANEMOMETERS_TOPIC, anems)):
+        for typ, topic, m in ((TransformStamped, FRAMES_BRIDGE_TOPIC, fm["bridge"]),
+                              (PoseArray, FRAMES_NODES_TOPIC, fm["nodes"]),
+                              (PoseArray, FRAMES_SENSORS_TOPIC, fm["sensors"]),
+                              (PoseArray, FRAMES_ANEMOMETERS_TOPIC, fm["anemometers"])):
             pub = self.create_publisher(typ, topic, qos.LATCHED)
             pub.publish(m)
             self._keep.append(pub)
         if tf_static.tf2_msgs_available():  # all static frames in one TFMessage, as tf2 does
             pub = self.create_publisher(schemas.message_class(tf_static.TF_MESSAGE_TYPE), TF_STATIC_TOPIC,
                                         qos.LATCHED)
-            frames = tf_static.static_transforms(bridge, desc_json, nodes, sensors, anems)
+            frames = tf_static.static_transforms(description=desc_json, **fm)
             pub.publish(tf_static.encode(frames))
             self._keep.append(pub)
 

@@ -149,3 +149,36 @@ def test_validate_reports_the_bag_loss(tmp_path):
     assert f"bag: lost: {truth.lost} messages (exact, from metadata.yaml)" in res.stdout
     rep = json.loads((tmp_path / "val" / "report.json").read_text())
     assert rep["bag_loss"]["lost"] == truth.lost and rep["bag_loss"]["by_topic"] == truth.by_topic
+
+
+def _no_machine_paths(text: str) -> None:
+    root = str(Path(__file__).resolve().parents[2])
+    assert root not in text and "/home/" not in text and "/work/" not in text, "a machine-specific path"
+
+
+def test_sample_bag_names_its_config_without_a_machine_path(tmp_path):
+    """The generator records the config relative to the package share folder (+ its SHA-256), so the
+    shipped bag's metadata is the same on every machine; the sample bag carries /tf_static too."""
+    from rosbags.highlevel import AnyReader
+
+    from skewwind_ros.bag.sample import generate_sample_bag
+    from skewwind_ros.contract import TF_STATIC_TOPIC
+
+    params = generate_sample_bag(tmp_path / "s", duration_s=2.0, spinup_s=0.0)
+    assert params["twin_config"] == "config/twin.yaml"
+    for f in ("metadata.yaml", "sample_parameters.json"):
+        _no_machine_paths((tmp_path / "s" / f).read_text())
+    with AnyReader([tmp_path / "s"]) as ar:
+        tf = [c for c in ar.connections if c.topic == TF_STATIC_TOPIC]
+        assert [c.msgtype for c in tf] == ["tf2_msgs/msg/TFMessage"]
+        (msg,) = [ar.deserialize(raw, c.msgtype) for c, _t, raw in ar.messages(connections=tf)]
+    children = {t.child_frame_id: t.header.frame_id for t in msg.transforms}
+    assert children["bridge"] == "enu"
+    assert children["A1W"] == children["girder_node_0"] == "bridge"
+
+
+def test_shipped_sample_bag_has_no_machine_path_and_has_tf_static():
+    assert PARAMS["twin_config"] == "config/twin.yaml"
+    _no_machine_paths((SAMPLE / "metadata.yaml").read_text())
+    _no_machine_paths((SAMPLE / "sample_parameters.json").read_text())
+    assert "/tf_static" in (SAMPLE / "metadata.yaml").read_text()
