@@ -11,15 +11,26 @@ found by :func:`skewwind_ros.configkit.share_path`; :func:`param` declares a par
 there (:func:`node_defaults`). The same files are what ``--params-file`` passes, so a node started bare and a
 node started by the supervisor or the launch file run with the same values.
 
+``<node> --help`` prints the node's parameters (name, type, unit, range or choices, default, description)
+read from these declarations in the node's source (:func:`describe`; twin-node defaults from the parameter
+files) and exits without starting ROS; a ``--params-file`` that is missing, unreadable or not YAML is refused
+in one line before rcl reads it (:func:`check_params_files`).
+
 An override nobody declared (``-p modee:=live``, a misspelt key in a params file) is refused at start-up by
 :func:`refuse_unknown_overrides` with a did-you-mean (the node then exits 2: "refused its configuration").
 """
 
 from __future__ import annotations
 
-from collections.abc import Callable, Iterable, Sequence
+import ast
+from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass
 import functools
+import inspect
+import os
+import sys
+import textwrap
+from types import SimpleNamespace
 from typing import Any
 
 from rcl_interfaces.msg import (
@@ -32,6 +43,7 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 
 from skewwind_ros.configkit import ConfigError, check_keys, did_you_mean, load_yaml, share_path
+from skewwind_ros.twin import load_twin_config
 
 #: the parameter file of the parameters every twin node has (section ``/**``)
 COMMON = "common"
@@ -204,3 +216,256 @@ def refuse_unmatched_params_files(args: Sequence[str], nodes: Iterable[Node]) ->
                 raise ConfigError(path, str(section), why=f"names no node of this process{hint}")
             if name in names and (not isinstance(body, dict) or "ros__parameters" not in body):
                 raise ConfigError(path, str(section), body, "must be a mapping with the key ros__parameters")
+
+
+# ------------------------------------------------------------------------------------- --help, params files
+@dataclass
+class ParamDoc:
+    """One declared parameter as ``--help`` shows it (read from the declarations, not from a running node)."""
+
+    name: str
+    type: str
+    unit: str
+    limits: str
+    default: str
+    description: str
+    read_only: bool
+
+
+_DECLARERS = {"param": 2, "declare": 3}  # function -> index of the description argument
+
+
+def _type_name(v: Any) -> str:
+    if isinstance(v, bool):
+        return "bool"
+    if isinstance(v, list):
+        return f"{_type_name(v[0]) if v else 'string'}[]"
+    return {int: "int", float: "double", str: "string"}.get(type(v), "?")
+
+
+def _num(x: Any) -> str:
+    return str(x) if isinstance(x, int) else f"{x:g}"
+
+
+def _value(expr: ast.expr, env: dict[str, Any], local: dict[str, Any]) -> Any:
+    """The value of a declaration's argument, evaluated in its module (``_MISSING`` when it needs a running
+    node, e.g. ``self.cfg``)."""
+    try:
+        return eval(compile(ast.Expression(expr), "<declaration>", "eval"), env, dict(local))  # noqa: S307
+    except Exception:  # noqa: BLE001 - depends on the node's state: shown as source text
+        return _MISSING
+
+
+_MISSING = object()
+
+
+def _callee(call: ast.Call) -> str | None:
+    f = call.func
+    return f.id if isinstance(f, ast.Name) else f.attr if isinstance(f, ast.Attribute) else None
+
+
+def _bind(target: ast.expr, value: Any, local: dict[str, Any]) -> None:
+    """``name = value`` or ``a, b = value`` into ``local`` (what does not fit is left unbound)."""
+    if isinstance(target, ast.Name):
+        local[target.id] = value
+    elif (isinstance(target, ast.Tuple) and isinstance(value, (tuple, list))
+          and len(value) == len(target.elts)):
+        for t, v in zip(target.elts, value):
+            _bind(t, v, local)
+
+
+class _Walker:
+    """Follows a node's ``__init__`` far enough to read its declarations: plain assignments, ``for`` loops
+    and comprehensions over values known at import, both branches of an ``if``, and helper methods of the
+    node called on ``self`` (``self.gate_limits("spike_k", ...)``). Each declaration call is collected with
+    the local names it may use; whatever needs a running node stays unevaluated."""
+
+    def __init__(self, cls: type, env: dict[str, Any]):
+        self.cls, self.env = cls, env
+        self.aliases = {"param": "param", "declare": "declare"}
+        self.out: list[tuple[ast.Call, dict[str, Any], str]] = []
+
+    def kind(self, call: ast.Call) -> str | None:
+        return self.aliases.get(_callee(call) or "")
+
+    def body(self, stmts: Sequence[ast.stmt], local: dict[str, Any], depth: int = 0) -> None:
+        for st in stmts:
+            if isinstance(st, ast.For):
+                rows = _value(st.iter, self.env, local)
+                for row in (rows if isinstance(rows, (list, tuple)) else ()):
+                    inner = dict(local)
+                    _bind(st.target, row, inner)
+                    self.body(st.body, inner, depth)
+                continue
+            if isinstance(st, ast.If):
+                self.body(st.body, local, depth)
+                self.body(st.orelse, local, depth)
+                continue
+            if isinstance(st, (ast.With, ast.Try)):
+                self.body(st.body, local, depth)
+                continue
+            self.calls(st, local, depth)
+            if isinstance(st, ast.Assign) and len(st.targets) == 1:
+                if isinstance(st.value, ast.Attribute) and st.value.attr in _DECLARERS:  # d = declare
+                    if isinstance(st.targets[0], ast.Name):
+                        self.aliases[st.targets[0].id] = st.value.attr
+                    continue
+                if not any(isinstance(n, ast.Call) and self.kind(n) for n in ast.walk(st.value)):
+                    v = _value(st.value, self.env, local)
+                    if v is not _MISSING:
+                        _bind(st.targets[0], v, local)
+
+    def calls(self, st: ast.stmt, local: dict[str, Any], depth: int) -> None:
+        comp_calls: set[int] = set()
+        for c in (n for n in ast.walk(st) if isinstance(n, (ast.DictComp, ast.ListComp, ast.SetComp))):
+            g = c.generators[0]
+            rows = _value(g.iter, self.env, local)
+            if not isinstance(rows, (list, tuple)):  # not over known values (a declaration in its iter)
+                continue
+            for call in (n for n in ast.walk(c) if isinstance(n, ast.Call) and self.kind(n)):
+                comp_calls.add(id(call))
+                for row in rows:
+                    inner = dict(local)
+                    _bind(g.target, row, inner)
+                    self.out.append((call, inner, self.kind(call)))
+        for call in (n for n in ast.walk(st) if isinstance(n, ast.Call)):
+            if id(call) in comp_calls:
+                continue
+            if self.kind(call):
+                self.out.append((call, dict(local), self.kind(call)))
+            elif (depth < 2 and isinstance(call.func, ast.Attribute) and isinstance(call.func.value, ast.Name)
+                  and call.func.value.id == "self"):
+                self.method(call, local, depth)
+
+    def method(self, call: ast.Call, local: dict[str, Any], depth: int) -> None:
+        """A helper method of the node that declares parameters (``self.gate_limits(...)``)."""
+        fn = getattr(self.cls, call.func.attr, None)
+        if not inspect.isfunction(fn) or fn.__module__.startswith("rclpy"):
+            return
+        args = [_value(a, self.env, local) for a in call.args]  # an unknown argument stays unbound
+        try:
+            bound = inspect.signature(fn).bind(None, *args)
+            tree = ast.parse(textwrap.dedent(inspect.getsource(fn)))
+        except (TypeError, OSError):
+            return
+        bound.apply_defaults()
+        known = {k: v for k, v in bound.arguments.items()
+                 if k != "self" and v is not _MISSING and not (isinstance(v, tuple) and _MISSING in v)}
+        sub = _Walker(self.cls, vars(sys.modules[fn.__module__]))
+        sub.body(tree.body[0].body, known, depth + 1)
+        self.out += sub.out
+
+
+def _calls(cls: type, local0: dict[str, Any]) -> list[tuple[ast.Call, dict[str, Any], str]]:
+    """The parameter declarations of ``cls``'s own ``__init__`` (with the helpers it calls), in order."""
+    tree = ast.parse(textwrap.dedent(inspect.getsource(cls.__init__)))
+    w = _Walker(cls, vars(sys.modules[cls.__module__]))
+    w.body(tree.body[0].body, dict(local0))
+    return w.out
+
+
+def describe(classes: Sequence[type]) -> list[ParamDoc]:
+    """Every parameter the nodes of ``classes`` declare (their base classes' first), with type, unit,
+    range or choices, default and description, read from the declarations in their source; a twin node's
+    defaults from its parameter files (:func:`node_defaults`). No ROS is started."""
+    docs: dict[str, ParamDoc] = {}
+    for top in classes:
+        kind = inspect.signature(top.__init__).parameters.get("name")
+        defaults: dict[str, Any] = {}
+        me: dict[str, Any] = {}
+        if kind is not None and isinstance(kind.default, str):  # a twin node: defaults from its files
+            try:
+                defaults = node_defaults(kind.default)
+                me = {"self": SimpleNamespace(cfg=load_twin_config(None))}  # the default configuration
+            except (ConfigError, FileNotFoundError):
+                defaults = {}
+        for cls in reversed([c for c in top.__mro__ if issubclass(c, Node) and c is not Node]):
+            if "__init__" not in vars(cls):
+                continue
+            env = vars(sys.modules[cls.__module__])
+            for call, local, which in _calls(cls, me):
+                args = [_value(a, env, local) for a in call.args]
+                kw: dict[str, Any] = {}
+                for k in call.keywords:
+                    v = _value(k.value, env, local)
+                    if k.arg is None and isinstance(v, Mapping):
+                        kw.update(v)
+                    elif k.arg is not None:
+                        kw[k.arg] = v
+                if len(args) < 2 or not isinstance(args[1], str) or args[1] in docs:
+                    continue
+                name = args[1]
+                if which == "param":
+                    default = defaults.get(name, _MISSING)
+                else:
+                    default = args[2] if len(args) > 2 else _MISSING
+                desc = args[_DECLARERS[which]] if len(args) > _DECLARERS[which] else ""
+                if default is _MISSING and which == "declare" and len(call.args) > 2:
+                    shown, typ = f"(from {ast.unparse(call.args[2])})", "?"
+                elif default is not _MISSING:
+                    shown, typ = repr(default), _type_name(default)
+                else:
+                    shown, typ = "?", "?"
+                rng, ch = kw.get("range"), kw.get("choices")
+                limits = (f"[{_num(rng[0])}, {_num(rng[1])}]" if isinstance(rng, (tuple, list)) else
+                          "|".join(map(str, ch)) if isinstance(ch, (tuple, list)) else "")
+                docs[name] = ParamDoc(name, typ, str(kw.get("unit", "-")), limits, shown,
+                                      desc if isinstance(desc, str) else "(computed)",
+                                      bool(kw.get("read_only", False)))
+    return list(docs.values())
+
+
+def help_requested(args: Sequence[str]) -> bool:
+    """``-h`` or ``--help`` before ``--ros-args`` (a node's own command line)."""
+    head = list(args[1:])
+    if "--ros-args" in head:
+        head = head[:head.index("--ros-args")]
+    return "-h" in head or "--help" in head
+
+
+def help_text(prog: str, classes: Sequence[type], summary: str = "") -> str:
+    """The ``--help`` text of node command ``prog``: usage and the parameter table (:func:`describe`)."""
+    rows = describe(classes)
+    lines = [f"usage: {prog} [--ros-args [-p NAME:=VALUE ...] [--params-file FILE]]", ""]
+    if summary:
+        lines += [summary, ""]
+    lines.append("parameters (set with -p NAME:=VALUE or a --params-file; 'read-only': at start-up only):")
+    w = max((len(r.name) for r in rows), default=4)
+    for r in rows:
+        lim = f" in {r.limits}" if r.limits else ""
+        unit = "" if r.unit in ("-", "") else f" [{r.unit}]"
+        ro = ", read-only" if r.read_only else ""
+        lines.append(f"  {r.name:<{w}}  {r.type}{unit}, default {r.default}{lim}{ro}")
+        lines.append(f"  {'':<{w}}  {r.description}")
+    return "\n".join(lines)
+
+
+def node_classes(factories: Sequence[Callable[..., Any]]) -> list[type]:
+    """The node classes the factories of :func:`skewwind_ros.nodes.runtime.run_nodes` build
+    (``lambda stop: AnemometerNode(stop)``: the names the lambda calls)."""
+    out = []
+    for f in factories:
+        for name in getattr(getattr(f, "__code__", None), "co_names", ()):
+            obj = getattr(f, "__globals__", {}).get(name)
+            if isinstance(obj, type) and issubclass(obj, Node) and obj not in out:
+                out.append(obj)
+    return out
+
+
+def check_params_files(args: Sequence[str]) -> None:
+    """Refuse a ``--params-file`` that is missing, unreadable or not YAML before rcl reads it (rcl would end
+    in a traceback): FileNotFoundError / PermissionError / ConfigError, one line naming the file."""
+    args = list(args)
+    for i, a in enumerate(args):
+        if a != "--params-file":
+            continue
+        if i + 1 >= len(args) or args[i + 1].startswith("-"):
+            raise ConfigError("--params-file", why="needs a file name after it")
+        path = args[i + 1]
+        if not os.path.exists(path):
+            raise FileNotFoundError(2, "no such parameter file (--params-file)", path)
+        if os.path.isdir(path):
+            raise IsADirectoryError(21, "is a folder, not a parameter file (--params-file)", path)
+        with open(path, "rb"):  # PermissionError names the file
+            pass
+        load_yaml(path, what="params file")

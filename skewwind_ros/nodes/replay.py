@@ -415,6 +415,14 @@ def main(argv: list[str] | None = None) -> int:
     configuration.
     """
     args = list(sys.argv if argv is None else ["replay", *argv])
+    if parameters.help_requested(args):  # the parameters, read from the declarations; no ROS started
+        print(parameters.help_text("replay", [Replay], (__doc__ or "").strip().splitlines()[0]))
+        return 0
+    try:  # a missing, unreadable or malformed --params-file: one line, not rcl's traceback
+        parameters.check_params_files(args)
+    except (OSError, ValueError) as exc:
+        print(f"[replay] configuration error: {runtime.one_line(exc)}", file=sys.stderr, flush=True)
+        return 2
     apply_loopback_profile()
     rclpy.init(args=args, signal_handler_options=rclpy.signals.SignalHandlerOptions.NO)
     stop = runtime.StopFlag()

@@ -108,14 +108,39 @@ def _spin_profiled(nodes: Sequence[Node], stop: StopFlag, local) -> None:
     prof.dump_stats(os.path.join(prof_dir, f"{nodes[0].get_name()}.prof"))
 
 
+def node_help(prog: str, factories: Sequence[Callable[[StopFlag], Node]]) -> str:
+    """``--help`` of a node process: its module's summary and the parameters of the nodes it builds."""
+    classes = parameters.node_classes(factories)
+    mod = sys.modules.get(getattr(factories[0], "__module__", ""), None) if factories else None
+    summary = ((mod.__doc__ or "").strip().splitlines() or [""])[0] if mod is not None else ""
+    return parameters.help_text(os.path.basename(prog).removesuffix(".py"), classes, summary)
+
+
+def one_line(exc: BaseException) -> str:
+    """An exception as one line (an OSError as ``<file>: <reason>``)."""
+    if isinstance(exc, OSError) and exc.filename and exc.strerror:
+        return f"{exc.filename}: {exc.strerror}"
+    return " ".join(str(exc).split()) or type(exc).__name__
+
+
 def run_nodes(factories: Sequence[Callable[[StopFlag], Node]], argv: list[str] | None = None,
               intra_topics: Sequence[str] = ()) -> int:
     """Init rclpy with ``argv`` (``--ros-args --params-file F`` ...), build the nodes, spin, shut down.
 
     Used by every node's ``main`` (one factory) and by the composed mode (several, with ``intra_topics``
-    handed over in-process, :mod:`skewwind_ros.nodes.intra`).
+    handed over in-process, :mod:`skewwind_ros.nodes.intra`). ``-h``/``--help`` prints the nodes'
+    parameters and returns 0 without starting ROS; a bad ``--params-file`` returns ``CONFIG_ERROR`` (2)
+    with one line.
     """
     args = list(sys.argv if argv is None else ["skewwind_node", *argv])
+    if parameters.help_requested(args):  # the parameters, read from the declarations; no ROS started
+        print(node_help(args[0], factories))
+        return 0
+    try:  # a missing, unreadable or malformed --params-file: one line, not rcl's traceback
+        parameters.check_params_files(args)
+    except (OSError, ValueError) as exc:
+        print(f"[skewwind] configuration error: {one_line(exc)}", file=sys.stderr, flush=True)
+        return CONFIG_ERROR
     try:  # one BLAS thread per node process (small products; threads only contend on shared cores)
         # lazy: optional dependency (ImportError below)
         from threadpoolctl import threadpool_limits
