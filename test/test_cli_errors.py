@@ -28,6 +28,7 @@ def files(tmp_path):
     (tmp_path / "nobridge.yaml").write_text("twin:\n  bridge: nosuch\nwind: {U: 30.0}\n")
     (tmp_path / "bomb.yaml").write_text(BOMB)
     (tmp_path / "sup.yaml").write_text("nodes:\n  - {name: a, node: anemometer, respwn: true}\n")
+    (tmp_path / "corrupt.mcap").write_bytes(b"not an MCAP file\n" * 20)  # skewwind info
     return tmp_path
 
 
@@ -65,6 +66,9 @@ CASES = [
     (["replay", "x", "--rate", "0"], "argument --rate: 0: must be > 0"),
     (["repair"], "the following arguments are required: bag"),
     (["repair", "{d}/absent"], "absent"),
+    (["info"], "the following arguments are required: bag"),
+    (["info", "{d}/absent_bag"], "no bag at"),
+    (["info", "{d}/corrupt.mcap"], "corrupt.mcap: not a readable MCAP bag (bad_magic"),
     (["sample_bag", "--rate-hz", "0"], "argument --rate-hz: 0: must be > 0"),
     (["import", "x.csv", "--utc-offset-hours", "99"], "argument --utc-offset-hours: 99: must be <= 24 h"),
     (["dashboard", "demo", "--port", "70000"], "argument --port: 70000: must be <= 65535"),

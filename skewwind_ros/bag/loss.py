@@ -87,6 +87,8 @@ class FileReport:
     losses: list[Loss] = field(default_factory=list)
     library: str = ""
     profile: str = ""
+    #: chunk compression -> number of intact chunks (``none`` for uncompressed chunks)
+    compression: dict[str, int] = field(default_factory=dict)
 
     @property
     def complete(self) -> bool:

@@ -237,6 +237,7 @@ class _FileScan:
             return
         self.messages.extend(msgs)
         self.report.chunks_ok += 1
+        self.report.compression[comp or "none"] = self.report.compression.get(comp or "none", 0) + 1
 
     def _truncated(self, pos: int, op: int, ln: int) -> None:
         name = _OPNAMES.get(op, f"opcode 0x{op:02x}")
