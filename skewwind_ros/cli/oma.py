@@ -110,7 +110,7 @@ def plot_stabilisation(res: Any, path: Path, fdd: tuple[np.ndarray, np.ndarray] 
         ax2.semilogy(f, s1, color="tab:blue", lw=0.8, alpha=0.6)
         ax2.set_ylabel("FDD: first singular value of the normalised CSD [1/Hz]", color="tab:blue")
     ax.set_xlim(res.f_range if res.f_range is not None else (0, res.fs / 2))
-    ax.set_title(title + "  (shaded: f +- 2 standard uncertainties from segments)", fontsize=9)
+    ax.set_title(title + "  (shaded: f +- 2 standard uncertainties, jackknife)", fontsize=9)
     ax.legend(loc="lower right", fontsize=7)
     fig.savefig(path, dpi=110)
     plt.close(fig)
@@ -165,7 +165,7 @@ def _parser() -> Parser:
     ap.add_argument("--block-rows", type=number(int, ge=2), default=None,
                     help="SSI block rows i (correlation lags up to 2i-1; default from max order and fmin)")
     ap.add_argument("--segments", type=number(int, ge=0), default=5,
-                    help="non-overlapping segments for the uncertainty (default 5; 0: none)")
+                    help="contiguous blocks for the jackknife uncertainty (default 5; 0: none)")
     ap.add_argument("--zeta-max", type=number(float, gt=0, lt=1), default=0.1,
                     help="largest damping ratio kept (default 0.1; bridge modes have a few %%)")
     ap.add_argument("--min-fraction", type=number(float, gt=0, le=1), default=0.3,
@@ -232,7 +232,7 @@ def main(argv: list[str] | None = None) -> int:
         print(json.dumps(out, indent=1))
     else:
         print(f"{len(out['modes'])} modes from {len(res.channels)} channels at {res.fs:g} Hz "
-              f"(uncertainty: standard error over {res.segments} segments):")
+              f"(uncertainty: jackknife over {res.segments} blocks):")
         for m in out["modes"]:
             fs_ = "" if m["f_std_hz"] is None else f" +- {m['f_std_hz']:.4f}"
             zs_ = "" if m["zeta_std"] is None else f" +- {m['zeta_std']:.4f}"

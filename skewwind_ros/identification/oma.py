@@ -18,11 +18,17 @@ ROS-free (numpy, scipy). Pipeline (:func:`identify_modes`):
    is deterministic and needs no extra dependency (scipy only); on the tests' 3-DOF records both find the
    same modes. HDBSCAN's density threshold adapts to the number of orders, which a simple ``min_fraction``
    does here too;
-4. uncertainty: the record is cut into ``K`` non-overlapping segments, each identified the same way, each
-   segment's modes paired with the full record's (frequency within 5 %, MAC >= 0.8), and the standard error
-   ``s / sqrt(K_m)`` of the ``K_m`` paired segment estimates is reported as the standard uncertainty of f
-   and zeta. The spread of a cluster across model orders is *not* an uncertainty of the estimate (the
-   orders see the same data) and is reported separately only as ``f_spread_orders``.
+4. uncertainty: the delete-one-block jackknife (Quenouille 1956, Tukey 1958; blocks for serially correlated
+   data, Kuensch 1989): the record is cut into ``K`` contiguous blocks, each replicate is SSI-cov of the
+   record without one block (its correlations from the blocks' lagged-product sums,
+   :func:`~.ssi.block_lag_products`, so the record is passed over once), identified the same way; each
+   replicate's modes are paired with the full record's (frequency within 5 %, MAC >= 0.8), and
+   ``u^2 = (K_m - 1) / K_m sum (x_k - mean)^2`` over the ``K_m`` paired replicates is the standard
+   uncertainty of f and zeta (a 95 % interval: ``x +- t(0.975, K_m - 1) u``). ``uncertainty="segments"``
+   keeps the older standard error ``s / sqrt(K_m)`` of K independent segment estimates, which overstates the
+   full record's scatter 2-5 times on the tests' in-wind records (a segment of T/K scatters more than
+   ``sqrt(K)`` times the record of T). The spread of a cluster across model orders is *not* an uncertainty
+   of the estimate (the orders see the same data) and is reported separately only as ``f_spread_orders``.
 
 Public names: :class:`Mode`, :class:`OMAResult`, :func:`cluster_poles`, :func:`identify_modes`.
 """
@@ -38,7 +44,16 @@ import numpy as np
 from scipy.cluster.hierarchy import fcluster, linkage
 from scipy.spatial.distance import squareform
 
-from skewwind_ros.identification.ssi import Poles, mac, mpc, mpd, ssi_cov, stabilisation
+from skewwind_ros.identification.ssi import (
+    Poles,
+    block_lag_products,
+    mac,
+    mpc,
+    mpd,
+    poles_from_correlations,
+    ssi_cov,
+    stabilisation,
+)
 
 __all__ = ["Mode", "OMAResult", "cluster_poles", "identify_modes"]
 
@@ -54,9 +69,10 @@ class Mode:
     phi : ndarray (l,) complex
         Mode shape at the channels (largest component 1).
     f_std_hz, zeta_std : float
-        Standard uncertainty from segment statistics (NaN if fewer than 2 segments found the mode).
+        Standard uncertainty (jackknife over blocks, or segment statistics; NaN if fewer than 2 replicates
+        found the mode).
     n_segments : int
-        Segments in which the mode was found.
+        Replicates (jackknife) or segments in which the mode was found.
     n_poles : int
         Poles in the cluster (one per order).
     f_spread_orders_hz : float
@@ -104,11 +120,14 @@ class OMAResult:
     diagnostics: list[str] = field(default_factory=list)
     cluster_of: np.ndarray = field(default_factory=lambda: np.zeros(0, int))
     f_range: tuple[float, float] | None = None
+    uncertainty: str = "jackknife"
 
     def to_dict(self) -> dict[str, Any]:
         return {"channels": self.channels, "fs_hz": self.fs, "block_rows": self.block_rows,
                 "orders": [int(o) for o in self.poles.orders], "segments": self.segments,
-                "uncertainty": "standard error over non-overlapping segments (s / sqrt(K))",
+                "uncertainty": ("delete-one-block jackknife over K contiguous blocks"
+                                if self.uncertainty == "jackknife"
+                                else "standard error over K non-overlapping segments (s / sqrt(K))"),
                 "modes": [m.to_dict(self.channels) for m in self.modes], "diagnostics": self.diagnostics}
 
 
@@ -223,8 +242,9 @@ def identify_modes(y: np.ndarray, fs: float, *, names: Sequence[str] | None = No
                    block_rows: int | None = None, max_order: int = 60,
                    f_range: tuple[float, float] | None = None, zeta_max: float = 0.1,
                    tol: tuple[float, float, float] = (0.01, 0.05, 0.02), d_max: float = 0.05,
-                   min_fraction: float = 0.3, segments: int = 5) -> OMAResult:
-    """Modes of an output-only record, each with a segment-statistics uncertainty (module docstring).
+                   min_fraction: float = 0.3, segments: int = 5, uncertainty: str = "jackknife"
+                   ) -> OMAResult:
+    """Modes of an output-only record, each with a jackknife uncertainty (module docstring).
 
     Parameters
     ----------
@@ -248,7 +268,10 @@ def identify_modes(y: np.ndarray, fs: float, *, names: Sequence[str] | None = No
     d_max, min_fraction : float
         Clustering (:func:`cluster_poles`).
     segments : int
-        K non-overlapping segments for the uncertainty (0 or 1: none; NaN uncertainties).
+        K contiguous blocks (segments) of the record for the uncertainty (0 or 1: none; NaN uncertainties).
+    uncertainty : {"jackknife", "segments"}
+        ``jackknife`` (default): delete-one-block jackknife, each replicate is the record without one block
+        (module docstring, step 4); ``segments``: the standard error of the K segments' own estimates.
 
     Returns
     -------
@@ -261,6 +284,8 @@ def identify_modes(y: np.ndarray, fs: float, *, names: Sequence[str] | None = No
         raise ValueError(f"sample rate must be a positive number, got {fs}")
     if max_order < 2:
         raise ValueError(f"max_order must be >= 2, got {max_order}")
+    if uncertainty not in ("jackknife", "segments"):
+        raise ValueError(f"uncertainty must be 'jackknife' or 'segments', got {uncertainty!r}")
     nm = _names_or_default(names, y.shape[1])
     n = y.shape[0]
     y, nm, diag = _usable(y, nm, min_samples=max(64, n // 10))
@@ -281,11 +306,25 @@ def identify_modes(y: np.ndarray, fs: float, *, names: Sequence[str] | None = No
         diag.append("no stable mode found (too short, too noisy or no resonance in the band)")
     used = 0
     if seg_n >= 8 * i and modes:
+        if uncertainty == "jackknife":
+            S, N = block_lag_products(y, 2 * i - 1, segments)
+            St, Nt = S.sum(axis=0), N.sum(axis=0)
+
+            def replicate(k: int) -> list[Mode]:
+                Nk = Nt - N[k]
+                if np.any(Nk < 2 * (2 * i - 1)):
+                    raise ValueError("too few finite samples without it")
+                p = stabilisation(poles_from_correlations((St - S[k]) / Nk, fs, i, orders, f_range=f_range,
+                                                          zeta_max=zeta_max), *tol)
+                return cluster_poles(p, d_max, min_fraction)[0]
+        else:
+            def replicate(k: int) -> list[Mode]:
+                return _run(y[k * seg_n:(k + 1) * seg_n], fs, i, orders, f_range, zeta_max, nm, tol, d_max,
+                            min_fraction)[0]
         fs_, zs_ = [[] for _ in modes], [[] for _ in modes]
         for k in range(segments):
-            ys = y[k * seg_n:(k + 1) * seg_n]
             try:
-                sm, _p, _c = _run(ys, fs, i, orders, f_range, zeta_max, nm, tol, d_max, min_fraction)
+                sm = replicate(k)
             except ValueError as exc:  # a segment mostly in a gap
                 diag.append(f"segment {k + 1}/{segments}: skipped ({exc})")
                 continue
@@ -301,13 +340,15 @@ def identify_modes(y: np.ndarray, fs: float, *, names: Sequence[str] | None = No
                     fs_[j].append(sm[b].f_hz)
                     zs_[j].append(sm[b].zeta)
         for j, m in enumerate(modes):
-            m.n_segments = len(fs_[j])
-            if m.n_segments >= 2:
-                m.f_std_hz = float(np.std(fs_[j], ddof=1) / math.sqrt(m.n_segments))
-                m.zeta_std = float(np.std(zs_[j], ddof=1) / math.sqrt(m.n_segments))
+            k_m = m.n_segments = len(fs_[j])
+            if k_m >= 2:
+                # jackknife: (K-1)/K sum (x_(k) - mean)^2 = (K-1)^2/K s^2; segments: s^2 / K
+                scale = (k_m - 1) / math.sqrt(k_m) if uncertainty == "jackknife" else 1 / math.sqrt(k_m)
+                m.f_std_hz = float(np.std(fs_[j], ddof=1) * scale)
+                m.zeta_std = float(np.std(zs_[j], ddof=1) * scale)
     elif segments > 1 and modes:
         diag.append(f"segments of {seg_n} samples are too short for {i} block rows: no uncertainty")
-    return OMAResult(modes, poles, nm, float(fs), i, used, diag, cl, f_range)
+    return OMAResult(modes, poles, nm, float(fs), i, used, diag, cl, f_range, uncertainty)
 
 
 def _names_or_default(names: Sequence[str] | None, c: int) -> list[str]:

@@ -34,7 +34,8 @@ and MPD (mean phase deviation, Reynders, Houbrechts and De Roeck 2012, "Fully au
 analysis", Mech. Syst. Signal Process. 29, 228-250, eq. 8). A real (normal) mode has MPC = 1, MPD = 0.
 
 Public names: :func:`output_correlations`, :func:`block_toeplitz`, :func:`ssi_cov`,
-:func:`poles_from_correlations`, :class:`Poles`, :func:`stabilisation`, :func:`mac`, :func:`mpc`, :func:`mpd`.
+:func:`poles_from_correlations`, :func:`block_lag_products`, :class:`Poles`, :func:`stabilisation`,
+:func:`mac`, :func:`mpc`, :func:`mpd`.
 """
 
 from __future__ import annotations
@@ -45,8 +46,8 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.linalg import qr, solve_triangular
 
-__all__ = ["output_correlations", "block_toeplitz", "ssi_cov", "poles_from_correlations", "Poles",
-           "stabilisation", "mac", "mpc", "mpd"]
+__all__ = ["output_correlations", "block_lag_products", "block_toeplitz", "ssi_cov",
+           "poles_from_correlations", "Poles", "stabilisation", "mac", "mpc", "mpd"]
 
 
 def _names(names: Sequence[str] | None, c: int) -> list[str]:
@@ -94,17 +95,60 @@ def output_correlations(y: np.ndarray, max_lag: int, names: Sequence[str] | None
     sd = np.sqrt((z ** 2).sum(axis=0) / cnt)
     for k in np.flatnonzero(~(sd > 0)):
         raise ValueError(f"{nm[k]}: flat record (zero variance): drop it")
-    mf = m.astype(float)
-    R = np.empty((max_lag + 1, c, c))
-    N = np.empty((max_lag + 1, c, c))
-    for k in range(max_lag + 1):  # a loop over lags (<= a few hundred), each a (c, n) @ (n, c) product
-        R[k] = z[k:].T @ z[:n - k]
-        N[k] = mf[k:].T @ mf[:n - k]
+    R, N = _lag_products(z, m.astype(float), max_lag)
     if np.any(N < 2 * max_lag):
         a, b = np.argwhere(N.min(axis=0) < 2 * max_lag)[0]
         raise ValueError(f"{nm[a]} and {nm[b]}: too few joint finite samples (their gaps do not overlap "
                          "with each other's data)")
     return R / N
+
+
+def _lag_products(z: np.ndarray, mf: np.ndarray, max_lag: int) -> tuple[np.ndarray, np.ndarray]:
+    """Sums of lagged products ``sum_t z(t+k) z(t)^T`` and their counts of finite pairs, k = 0 .. max_lag."""
+    n, c = z.shape
+    S = np.zeros((max_lag + 1, c, c))
+    N = np.zeros((max_lag + 1, c, c))
+    for k in range(min(max_lag + 1, n)):  # a loop over lags (<= a few hundred), each a (c, n) @ (n, c)
+        S[k] = z[k:].T @ z[:n - k]
+        N[k] = mf[k:].T @ mf[:n - k]
+    return S, N
+
+
+def block_lag_products(y: np.ndarray, max_lag: int, blocks: int) -> tuple[np.ndarray, np.ndarray]:
+    """Lagged-product sums and pair counts of each of ``blocks`` contiguous blocks of a record.
+
+    The mean of each channel over the whole record (finite samples) is removed first; a block's products
+    pair samples inside the block only (the ``blocks - 1`` boundaries lose ``max_lag`` pairs each). The
+    correlations of the record without block j are ``(S.sum(0) - S[j]) / (N.sum(0) - N[j])``: what the
+    delete-one-block jackknife of :mod:`~skewwind_ros.identification.oma` needs, for the cost of one pass.
+
+    Parameters
+    ----------
+    y : ndarray, shape (n, c)
+        Records [unit]; NaN = missing (validate with :func:`output_correlations` first).
+    max_lag : int
+        Largest lag [samples].
+    blocks : int
+        Number of contiguous blocks of ``n // blocks`` samples (a remainder joins the last block).
+
+    Returns
+    -------
+    S, N : ndarray, shape (blocks, max_lag + 1, c, c)
+        ``S[j, k, a, b]`` = sum over the pairs in block j of ``y_a(t+k) y_b(t)`` [unit^2]; ``N`` the counts.
+    """
+    y = np.asarray(y, float)
+    if y.ndim == 1:
+        y = y[:, None]
+    n, c = y.shape
+    m = np.isfinite(y)
+    z = np.where(m, y - np.nanmean(y, axis=0), 0.0)
+    mf = m.astype(float)
+    edges = [j * (n // blocks) for j in range(blocks)] + [n]
+    S = np.empty((blocks, max_lag + 1, c, c))
+    N = np.empty((blocks, max_lag + 1, c, c))
+    for j in range(blocks):  # a loop over blocks (a few), each the lag loop of _lag_products
+        S[j], N[j] = _lag_products(z[edges[j]:edges[j + 1]], mf[edges[j]:edges[j + 1]], max_lag)
+    return S, N
 
 
 def block_toeplitz(R: np.ndarray, i: int) -> np.ndarray:
