@@ -14,6 +14,7 @@ import numpy as np
 from skewwind_ros.bag.import_field import UNITS, load_sidecar, load_table
 from skewwind_ros.bag.series import read_series, to_grid
 from skewwind_ros.cli._args import Parser, number, positive_float, positive_int, report
+from skewwind_ros.identification.efdd import efdd
 from skewwind_ros.identification.fdd import identify_frequencies
 from skewwind_ros.identification.oma import identify_modes
 
@@ -211,8 +212,45 @@ def _analyse(args: argparse.Namespace) -> tuple[dict[str, Any], Any, Path, tuple
             m["fdd_nearest_hz"] = near
     except ValueError as exc:
         out["diagnostics"].append(f"FDD cross-check not possible: {exc}")
+    if out["modes"]:
+        _efdd_cross_check(out, y[:, keep], fs, min(args.nperseg, len(y) // 4))
     outdir = Path(args.output) if args.output else Path(str(src.resolve()) + "_oma")
     return out, res, outdir, fdd
+
+
+# EFDD agrees with SSI when: frequency within 1 %, damping within a factor 1.5, shapes MAC >= 0.9
+AGREE_DF, AGREE_ZETA_FACTOR, AGREE_MAC = 0.01, 1.5, 0.9
+
+
+def _efdd_cross_check(out: dict[str, Any], y: np.ndarray, fs: float, nperseg: int) -> None:
+    """EFDD (:mod:`~skewwind_ros.identification.efdd`) at each SSI mode: ``mode["efdd"]`` with its f, zeta,
+    the differences to SSI, the MAC of the shapes and ``agrees``; a summary in ``out["efdd"]``."""
+    try:
+        em = efdd(y, fs, [m["f_hz"] for m in out["modes"]], nperseg=nperseg)
+    except ValueError as exc:
+        out["diagnostics"].append(f"EFDD cross-check not possible: {exc}")
+        return
+    n_ok = 0
+    for m, e in zip(out["modes"], em):
+        phi = np.array([complex(*m["shape"][c]) for c in out["channels"]])
+        mac = float(abs(np.vdot(phi, e.phi)) ** 2 / (np.vdot(phi, phi).real * np.vdot(e.phi, e.phi).real))
+        d: dict[str, Any] = {"f_hz": None, "zeta": None, "f_peak_hz": e.f_peak_hz, "mac_ssi": mac,
+                             "n_bins": e.n_bins, "n_extrema": e.n_extrema}
+        if math.isfinite(e.f_hz) and math.isfinite(e.zeta):
+            df = (e.f_hz - m["f_hz"]) / m["f_hz"]
+            ratio = e.zeta / m["zeta"]
+            ok = (abs(df) <= AGREE_DF and 1 / AGREE_ZETA_FACTOR <= ratio <= AGREE_ZETA_FACTOR
+                  and mac >= AGREE_MAC)
+            d.update(f_hz=e.f_hz, zeta=e.zeta, df_rel=df, zeta_ratio=ratio, agrees=bool(ok))
+            n_ok += ok
+        else:
+            d.update(agrees=False, note=e.note)
+        m["efdd"] = d
+    out["efdd"] = {"method": "EFDD (Brincker, Ventura and Andersen 2001), Hann-window bias divided out",
+                   "nperseg": nperseg, "mac_min": 0.85,
+                   "agreement_rule": f"|df| <= {AGREE_DF:.0%}, zeta ratio within 1/{AGREE_ZETA_FACTOR:g} .. "
+                                     f"{AGREE_ZETA_FACTOR:g}, MAC >= {AGREE_MAC:g}",
+                   "agreeing": int(n_ok), "modes": len(em)}
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -236,8 +274,11 @@ def main(argv: list[str] | None = None) -> int:
         for m in out["modes"]:
             fs_ = "" if m["f_std_hz"] is None else f" +- {m['f_std_hz']:.4f}"
             zs_ = "" if m["zeta_std"] is None else f" +- {m['zeta_std']:.4f}"
+            e = m.get("efdd") or {}
+            ef = (f"  EFDD {e['f_hz']:.4f} Hz, {e['zeta']:.4f}" + ("" if e["agrees"] else " (disagrees)")
+                  if e.get("f_hz") is not None else "")
             print(f"  f = {m['f_hz']:.4f}{fs_} Hz  zeta = {m['zeta']:.4f}{zs_}  MPC {m['mpc']:.2f}  "
-                  f"({m['n_poles']} orders, {m['n_segments']} segments)")
+                  f"({m['n_poles']} orders, {m['n_segments']} blocks){ef}")
         for d in out["diagnostics"]:
             print(f"  note: {d}")
         print(f"wrote {outdir / 'modes.json'}, {png}" + (f" and {shapes}" if shapes else ""))

@@ -44,10 +44,14 @@ def test_oma_of_a_recording_writes_modes_and_plots(recording, tmp_path, capsys):
         assert abs(m["f_hz"] / f - 1) < 0.005 and abs(m["zeta"] / z - 1) < 0.25
         assert m["f_std_hz"] > 0 and m["zeta_std"] > 0 and m["n_segments"] >= 3
         assert m["fdd_nearest_hz"] == pytest.approx(f, rel=0.02)
+        e = m["efdd"]  # the EFDD cross-check beside the SSI values
+        assert e["agrees"] and abs(e["df_rel"]) <= 0.01 and e["mac_ssi"] >= 0.9, e
+        assert e["f_hz"] == pytest.approx(f, rel=0.005) and e["zeta"] == pytest.approx(z, rel=0.35)
         shape = np.array([complex(*m["shape"][c]) for c in res["channels"]])
         mac = abs(np.vdot(phi[:, j], shape)) ** 2 / (np.vdot(shape, shape).real * phi[:, j] @ phi[:, j])
         assert mac > 0.99
     assert res["sensors"]["1A"]["position_m"] == [0.0, 0.0, 0.0]
+    assert res["efdd"]["agreeing"] == 3 == res["efdd"]["modes"] and "EFDD" in text
     assert (out / "stabilisation.png").stat().st_size > 10_000 and (out / "mode_shapes.png").exists()
 
 
