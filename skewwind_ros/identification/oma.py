@@ -1,14 +1,16 @@
 """Automated operational modal analysis: SSI-cov, stable poles, clustering into modes, and an uncertainty
-of every identified frequency and damping ratio from segment statistics.
+of every identified frequency and damping ratio (a jackknife over blocks of the record).
 
 ROS-free (numpy, scipy). Pipeline (:func:`identify_modes`):
 
-1. channels: a channel with no finite sample or a flat one is dropped and named in ``diagnostics`` (never a
-   mode made up from it); NaN gaps inside a channel stay gaps (:func:`~.ssi.output_correlations`); clipping
-   and an RMS far off the channel's axis group (a wrong unit) are noted, the channel kept;
+1. channels (:func:`~.quality.screen_channels`): a dead, flat, clipped channel, one with unpairable gaps
+   or one a factor 9.81 off its axis group (a wrong unit) is dropped and named in ``diagnostics`` (never a
+   mode made up from it); NaN gaps inside a channel stay gaps (:func:`~.ssi.output_correlations`); an RMS
+   far off its group that no factor 9.81 explains is named as ambiguous and kept;
 2. SSI-cov at model orders ``2, 4, ..., max_order`` (:func:`~.ssi.ssi_cov`) and the stabilisation criteria
    between consecutive orders (:func:`~.ssi.stabilisation`);
-3. automatic pole selection: agglomerative (average-linkage) clustering of the stable poles with the distance
+3. automatic pole selection (a mode whose period the record spans fewer than ``min_cycles`` times is
+   dropped and named): agglomerative (average-linkage) clustering of the stable poles with the distance
    ``d_ab = |f_a - f_b| / max(f_a, f_b) + (1 - MAC_ab)`` (the distance of Magalhaes, Cunha and Caetano 2009,
    "Online automatic identification of the modal parameters of a long span arch bridge", Mech. Syst. Signal
    Process. 23(2), 316-329), cut at ``d_max``; a cluster counts as a mode when its poles come from at least
@@ -44,6 +46,7 @@ import numpy as np
 from scipy.cluster.hierarchy import fcluster, linkage
 from scipy.spatial.distance import squareform
 
+from skewwind_ros.identification.quality import screen_channels
 from skewwind_ros.identification.ssi import (
     Poles,
     block_lag_products,
@@ -186,50 +189,6 @@ def cluster_poles(poles: Poles, d_max: float = 0.05, min_fraction: float = 0.3
     return found, cluster_of
 
 
-def _usable(y: np.ndarray, names: list[str], min_samples: int) -> tuple[np.ndarray, list[str], list[str]]:
-    """Drop dead (too few finite samples) and flat channels, with a diagnostic each."""
-    diag, keep = [], []
-    for k, nm in enumerate(names):
-        x = y[:, k]
-        fin = np.isfinite(x)
-        if fin.sum() < min_samples:
-            diag.append(f"{nm}: dropped: {int(fin.sum())} finite samples of {len(x)} (dead channel)")
-        elif not np.nanmax(x) > np.nanmin(x):
-            diag.append(f"{nm}: dropped: flat record (zero variance)")
-        else:
-            if not fin.all():
-                diag.append(f"{nm}: {int((~fin).sum())} missing samples kept as gaps")
-            keep.append(k)
-    diag += _suspicious(y[:, keep], [names[k] for k in keep])
-    return y[:, keep], [names[k] for k in keep], diag
-
-
-def _suspicious(y: np.ndarray, names: list[str]) -> list[str]:
-    """Notes (the channels stay): clipping (>= 1 % and >= 10 samples at the channel's extremes), and an RMS
-    more than 5 times off the median of its axis group (names ``<sensor>/<axis>``; groups of >= 3): a wrong
-    unit (9.81 = g taken as m/s^2) changes no frequency or damping, only that channel's shape entries."""
-    out = []
-    fin = np.isfinite(y)
-    with np.errstate(invalid="ignore"):
-        at_ext = (y == np.nanmax(y, axis=0)) | (y == np.nanmin(y, axis=0))
-    n_ext, n_fin = at_ext.sum(axis=0), fin.sum(axis=0)
-    for k in np.flatnonzero((n_ext >= 10) & (n_ext >= 0.01 * n_fin)):
-        out.append(f"{names[k]}: {int(n_ext[k])} samples at its extremes (clipping?): the amplitudes beyond "
-                   "are lost")
-    rms = np.sqrt(np.nanmean((y - np.nanmean(y, axis=0)) ** 2, axis=0))
-    axis = np.array([n.rsplit("/", 1)[-1] if "/" in n else "" for n in names])
-    for a in np.unique(axis):
-        g = np.flatnonzero(axis == a)
-        if len(g) < 3:
-            continue
-        ratio = rms[g] / np.median(rms[g])
-        for k, r in zip(g, ratio):
-            if r > 5 or r < 0.2:
-                out.append(f"{names[k]}: RMS {r:.3g} x the median of its axis group: check its unit (a "
-                           "factor 9.81 is g vs m/s^2); its mode-shape entries scale with it")
-    return out
-
-
 def _run(y: np.ndarray, fs: float, i: int, orders: Sequence[int], f_range: tuple[float, float] | None,
          zeta_max: float, names: Sequence[str], tol: tuple[float, float, float], d_max: float,
          min_fraction: float) -> tuple[list[Mode], Poles, np.ndarray]:
@@ -242,8 +201,8 @@ def identify_modes(y: np.ndarray, fs: float, *, names: Sequence[str] | None = No
                    block_rows: int | None = None, max_order: int = 60,
                    f_range: tuple[float, float] | None = None, zeta_max: float = 0.1,
                    tol: tuple[float, float, float] = (0.01, 0.05, 0.02), d_max: float = 0.05,
-                   min_fraction: float = 0.3, segments: int = 5, uncertainty: str = "jackknife"
-                   ) -> OMAResult:
+                   min_fraction: float = 0.3, segments: int = 5, uncertainty: str = "jackknife",
+                   min_cycles: float = 10.0) -> OMAResult:
     """Modes of an output-only record, each with a jackknife uncertainty (module docstring).
 
     Parameters
@@ -269,6 +228,8 @@ def identify_modes(y: np.ndarray, fs: float, *, names: Sequence[str] | None = No
         Clustering (:func:`cluster_poles`).
     segments : int
         K contiguous blocks (segments) of the record for the uncertainty (0 or 1: none; NaN uncertainties).
+    min_cycles : float
+        A mode whose period the record spans fewer times than this is dropped (and named).
     uncertainty : {"jackknife", "segments"}
         ``jackknife`` (default): delete-one-block jackknife, each replicate is the record without one block
         (module docstring, step 4); ``segments``: the standard error of the K segments' own estimates.
@@ -288,20 +249,33 @@ def identify_modes(y: np.ndarray, fs: float, *, names: Sequence[str] | None = No
         raise ValueError(f"uncertainty must be 'jackknife' or 'segments', got {uncertainty!r}")
     nm = _names_or_default(names, y.shape[1])
     n = y.shape[0]
-    y, nm, diag = _usable(y, nm, min_samples=max(64, n // 10))
-    if not nm:
-        raise ValueError("no usable channel (all dead or flat): " + "; ".join(diag))
-    l = len(nm)
-    i = block_rows
-    if i is None:
+
+    def rows(l: int) -> int:
+        if block_rows is not None:
+            return block_rows
         i_lag = int(math.ceil(fs / f_range[0] / 2)) if f_range is not None and f_range[0] > 0 else 0
-        i = max(int(math.ceil(max_order / l)) + 1, min(100, max(i_lag, 20)))
+        return max(int(math.ceil(max_order / max(l, 1))) + 1, min(100, max(i_lag, 20)))
+
+    keep, diag = screen_channels(y, nm, min_samples=max(64, n // 10), max_lag=2 * rows(len(nm)) - 1)
+    y, nm = y[:, keep], [nm[k] for k in keep]
+    if not nm:
+        raise ValueError("no usable channel (all dead, flat, clipped or in a wrong unit): " + "; ".join(diag))
+    i = rows(len(nm))
     orders = list(range(2, max_order + 1, 2))
     seg_n = n // segments if segments > 1 else 0
     if n < 8 * i:
         raise ValueError(f"record of {n} samples ({n / fs:.1f} s) is too short for {i} block rows "
                          f"(needs {8 * i} samples)")
     modes, poles, cl = _run(y, fs, i, orders, f_range, zeta_max, nm, tol, d_max, min_fraction)
+    short = [m for m in modes if m.f_hz * n / fs < min_cycles]
+    for m in short:
+        diag.append(f"{m.f_hz:.4g} Hz: dropped: the record ({n / fs:.4g} s) spans only {m.f_hz * n / fs:.1f} "
+                    f"of its periods (< {min_cycles:g}): too short to tell a mode from noise")
+    if short:
+        modes = [m for m in modes if m not in short]
+        cl = np.full(len(cl), -1)
+        for k, m in enumerate(modes):
+            cl[m.members] = k
     if not modes:
         diag.append("no stable mode found (too short, too noisy or no resonance in the band)")
     used = 0

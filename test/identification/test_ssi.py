@@ -135,7 +135,7 @@ def test_bad_input_is_named_and_no_mode_is_made_up():
     assert any("dead" in d and "dead channel" in d for d in res.diagnostics)
     assert any("flat" in d and "zero variance" in d for d in res.diagnostics)
     assert any(d.startswith("a: 400 missing samples kept as gaps") for d in res.diagnostics)
-    # a wrong unit (g read as m/s^2) and a clipped channel are noted; the modes are unchanged
+    # a wrong unit (g read as m/s^2) and a clipped channel are dropped and named; the modes are unchanged
     f, phi = chain_modes()
     y6, ft, _zt = simulate(f, ZETA, np.vstack([phi, phi]), FS, 120.0, 6)
     y6[:, 4] *= 9.81
@@ -143,8 +143,10 @@ def test_bad_input_is_named_and_no_mode_is_made_up():
     y6[:, 5] = np.clip(y6[:, 5], -lim, lim)
     names6 = [f"s{k}/z" for k in range(6)]
     r6 = identify_modes(y6, FS, names=names6, max_order=30, segments=0)
-    assert any(d.startswith("s4/z: RMS") and "check its unit" in d for d in r6.diagnostics), r6.diagnostics
-    assert any(d.startswith("s5/z:") and "clipping" in d for d in r6.diagnostics), r6.diagnostics
+    assert any(d.startswith("s4/z: dropped: RMS") and "wrong unit" in d for d in r6.diagnostics), \
+        r6.diagnostics
+    assert any(d.startswith("s5/z: dropped: clipped") for d in r6.diagnostics), r6.diagnostics
+    assert r6.channels == names6[:4]
     assert not any(d.startswith(("s0/", "s1/", "s2/", "s3/")) for d in r6.diagnostics)
     assert len(r6.modes) == 3 and all(abs(m.f_hz / t - 1) < 0.005 for m, t in zip(r6.modes, ft))
     # white noise has no resonance: no mode, and it is said
