@@ -180,3 +180,32 @@ def test_against_koma_python():
         assert near.sum() >= 2, m.f_hz  # koma finds a stable pole there at several orders
         assert abs(np.median(fk[near]) / m.f_hz - 1) < 0.002
         assert abs(np.median(zk[near]) / m.zeta - 1) < 0.15
+
+
+def test_against_pyoma2_poles_and_uncertainty(monkeypatch):
+    """pyOMA2's SSI-cov (``build_hank`` 'cov', ``SSI_fast``, ``SSI_poles``: an independent implementation,
+    installed in CI from requirements/test.txt) on the same record: poles at each of our modes (median f
+    within 0.1 %, zeta within 5 %), and its first-order variance propagation (Doehler and Mevel 2013) against
+    our jackknife: the geometric mean of the six ratios u_ours / u_pyoma2 within 0.5 .. 2 (measured over
+    seeds 7..12: per mode 0.16 .. 3.3, since a 5-block jackknife has 4 degrees of freedom; geometric mean
+    1.03)."""
+    monkeypatch.setenv("PYOMA_LOG_LEVEL", "WARNING")  # read by pyoma2's import: its INFO lines are noise
+    monkeypatch.setenv("PYOMA_DISABLE_MATPLOTLIB_LOGGING", "0")  # and leave matplotlib's logger alone
+    pssi = pytest.importorskip("pyoma2.functions.ssi", reason="pyoma-2 not installed (requirements/test.txt)")
+    f, phi = chain_modes()
+    y, _ft, _zt = simulate(f, ZETA, phi, FS, T_S, 7)
+    H, T = pssi.build_hank(y.T, y.T, 20, "cov", calc_unc=True, nb=50)
+    Obs, A, C, _G = pssi.SSI_fast(H, 20, 30, step=2)
+    Fn, Xi, _Phi, _Lam, Fn_std, Xi_std = pssi.SSI_poles(Obs, A, C, 30, 1 / FS, step=2, HC=True, xi_max=0.1,
+                                                        calc_unc=True, H=H, T=T)[:6]
+    ours = identify_modes(y, FS, block_rows=20, max_order=30, segments=5)
+    assert len(ours.modes) == 3
+    ratios = []
+    for m in ours.modes:
+        near = np.abs(Fn / m.f_hz - 1) < 0.005
+        assert near.sum() >= 5, m.f_hz  # pyOMA2 has the pole at several orders
+        assert abs(np.nanmedian(Fn[near]) / m.f_hz - 1) < 0.001
+        assert abs(np.nanmedian(Xi[near]) / m.zeta - 1) < 0.05
+        ratios += [m.f_std_hz / np.nanmedian(Fn_std[near]), m.zeta_std / np.nanmedian(Xi_std[near])]
+    gm = float(np.exp(np.mean(np.log(ratios))))
+    assert 0.5 <= gm <= 2, ratios
