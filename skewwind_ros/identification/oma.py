@@ -1,14 +1,16 @@
 """Automated operational modal analysis: SSI-cov, stable poles, clustering into modes, and an uncertainty
-of every identified frequency and damping ratio from segment statistics.
+of every identified frequency and damping ratio (a jackknife over blocks of the record).
 
 ROS-free (numpy, scipy). Pipeline (:func:`identify_modes`):
 
-1. channels: a channel with no finite sample or a flat one is dropped and named in ``diagnostics`` (never a
-   mode made up from it); NaN gaps inside a channel stay gaps (:func:`~.ssi.output_correlations`); clipping
-   and an RMS far off the channel's axis group (a wrong unit) are noted, the channel kept;
+1. channels (:func:`~.quality.screen_channels`): a dead, flat, clipped channel, one with unpairable gaps
+   or one a factor 9.81 off its axis group (a wrong unit) is dropped and named in ``diagnostics`` (never a
+   mode made up from it); NaN gaps inside a channel stay gaps (:func:`~.ssi.output_correlations`); an RMS
+   far off its group that no factor 9.81 explains is named as ambiguous and kept;
 2. SSI-cov at model orders ``2, 4, ..., max_order`` (:func:`~.ssi.ssi_cov`) and the stabilisation criteria
    between consecutive orders (:func:`~.ssi.stabilisation`);
-3. automatic pole selection: agglomerative (average-linkage) clustering of the stable poles with the distance
+3. automatic pole selection (a mode whose period the record spans fewer than ``min_cycles`` times is
+   dropped and named): agglomerative (average-linkage) clustering of the stable poles with the distance
    ``d_ab = |f_a - f_b| / max(f_a, f_b) + (1 - MAC_ab)`` (the distance of Magalhaes, Cunha and Caetano 2009,
    "Online automatic identification of the modal parameters of a long span arch bridge", Mech. Syst. Signal
    Process. 23(2), 316-329), cut at ``d_max``; a cluster counts as a mode when its poles come from at least
@@ -18,11 +20,17 @@ ROS-free (numpy, scipy). Pipeline (:func:`identify_modes`):
    is deterministic and needs no extra dependency (scipy only); on the tests' 3-DOF records both find the
    same modes. HDBSCAN's density threshold adapts to the number of orders, which a simple ``min_fraction``
    does here too;
-4. uncertainty: the record is cut into ``K`` non-overlapping segments, each identified the same way, each
-   segment's modes paired with the full record's (frequency within 5 %, MAC >= 0.8), and the standard error
-   ``s / sqrt(K_m)`` of the ``K_m`` paired segment estimates is reported as the standard uncertainty of f
-   and zeta. The spread of a cluster across model orders is *not* an uncertainty of the estimate (the
-   orders see the same data) and is reported separately only as ``f_spread_orders``.
+4. uncertainty: the delete-one-block jackknife (Quenouille 1956, Tukey 1958; blocks for serially correlated
+   data, Kuensch 1989): the record is cut into ``K`` contiguous blocks, each replicate is SSI-cov of the
+   record without one block (its correlations from the blocks' lagged-product sums,
+   :func:`~.ssi.block_lag_products`, so the record is passed over once), identified the same way; each
+   replicate's modes are paired with the full record's (frequency within 5 %, MAC >= 0.8), and
+   ``u^2 = (K_m - 1) / K_m sum (x_k - mean)^2`` over the ``K_m`` paired replicates is the standard
+   uncertainty of f and zeta (a 95 % interval: ``x +- t(0.975, K_m - 1) u``). ``uncertainty="segments"``
+   keeps the older standard error ``s / sqrt(K_m)`` of K independent segment estimates, which overstates the
+   full record's scatter 2-5 times on the tests' in-wind records (a segment of T/K scatters more than
+   ``sqrt(K)`` times the record of T). The spread of a cluster across model orders is *not* an uncertainty
+   of the estimate (the orders see the same data) and is reported separately only as ``f_spread_orders``.
 
 Public names: :class:`Mode`, :class:`OMAResult`, :func:`cluster_poles`, :func:`identify_modes`.
 """
@@ -38,7 +46,17 @@ import numpy as np
 from scipy.cluster.hierarchy import fcluster, linkage
 from scipy.spatial.distance import squareform
 
-from skewwind_ros.identification.ssi import Poles, mac, mpc, mpd, ssi_cov, stabilisation
+from skewwind_ros.identification.quality import screen_channels
+from skewwind_ros.identification.ssi import (
+    Poles,
+    block_lag_products,
+    mac,
+    mpc,
+    mpd,
+    poles_from_correlations,
+    ssi_cov,
+    stabilisation,
+)
 
 __all__ = ["Mode", "OMAResult", "cluster_poles", "identify_modes"]
 
@@ -54,9 +72,10 @@ class Mode:
     phi : ndarray (l,) complex
         Mode shape at the channels (largest component 1).
     f_std_hz, zeta_std : float
-        Standard uncertainty from segment statistics (NaN if fewer than 2 segments found the mode).
+        Standard uncertainty (jackknife over blocks, or segment statistics; NaN if fewer than 2 replicates
+        found the mode).
     n_segments : int
-        Segments in which the mode was found.
+        Replicates (jackknife) or segments in which the mode was found.
     n_poles : int
         Poles in the cluster (one per order).
     f_spread_orders_hz : float
@@ -104,11 +123,14 @@ class OMAResult:
     diagnostics: list[str] = field(default_factory=list)
     cluster_of: np.ndarray = field(default_factory=lambda: np.zeros(0, int))
     f_range: tuple[float, float] | None = None
+    uncertainty: str = "jackknife"
 
     def to_dict(self) -> dict[str, Any]:
         return {"channels": self.channels, "fs_hz": self.fs, "block_rows": self.block_rows,
                 "orders": [int(o) for o in self.poles.orders], "segments": self.segments,
-                "uncertainty": "standard error over non-overlapping segments (s / sqrt(K))",
+                "uncertainty": ("delete-one-block jackknife over K contiguous blocks"
+                                if self.uncertainty == "jackknife"
+                                else "standard error over K non-overlapping segments (s / sqrt(K))"),
                 "modes": [m.to_dict(self.channels) for m in self.modes], "diagnostics": self.diagnostics}
 
 
@@ -167,50 +189,6 @@ def cluster_poles(poles: Poles, d_max: float = 0.05, min_fraction: float = 0.3
     return found, cluster_of
 
 
-def _usable(y: np.ndarray, names: list[str], min_samples: int) -> tuple[np.ndarray, list[str], list[str]]:
-    """Drop dead (too few finite samples) and flat channels, with a diagnostic each."""
-    diag, keep = [], []
-    for k, nm in enumerate(names):
-        x = y[:, k]
-        fin = np.isfinite(x)
-        if fin.sum() < min_samples:
-            diag.append(f"{nm}: dropped: {int(fin.sum())} finite samples of {len(x)} (dead channel)")
-        elif not np.nanmax(x) > np.nanmin(x):
-            diag.append(f"{nm}: dropped: flat record (zero variance)")
-        else:
-            if not fin.all():
-                diag.append(f"{nm}: {int((~fin).sum())} missing samples kept as gaps")
-            keep.append(k)
-    diag += _suspicious(y[:, keep], [names[k] for k in keep])
-    return y[:, keep], [names[k] for k in keep], diag
-
-
-def _suspicious(y: np.ndarray, names: list[str]) -> list[str]:
-    """Notes (the channels stay): clipping (>= 1 % and >= 10 samples at the channel's extremes), and an RMS
-    more than 5 times off the median of its axis group (names ``<sensor>/<axis>``; groups of >= 3): a wrong
-    unit (9.81 = g taken as m/s^2) changes no frequency or damping, only that channel's shape entries."""
-    out = []
-    fin = np.isfinite(y)
-    with np.errstate(invalid="ignore"):
-        at_ext = (y == np.nanmax(y, axis=0)) | (y == np.nanmin(y, axis=0))
-    n_ext, n_fin = at_ext.sum(axis=0), fin.sum(axis=0)
-    for k in np.flatnonzero((n_ext >= 10) & (n_ext >= 0.01 * n_fin)):
-        out.append(f"{names[k]}: {int(n_ext[k])} samples at its extremes (clipping?): the amplitudes beyond "
-                   "are lost")
-    rms = np.sqrt(np.nanmean((y - np.nanmean(y, axis=0)) ** 2, axis=0))
-    axis = np.array([n.rsplit("/", 1)[-1] if "/" in n else "" for n in names])
-    for a in np.unique(axis):
-        g = np.flatnonzero(axis == a)
-        if len(g) < 3:
-            continue
-        ratio = rms[g] / np.median(rms[g])
-        for k, r in zip(g, ratio):
-            if r > 5 or r < 0.2:
-                out.append(f"{names[k]}: RMS {r:.3g} x the median of its axis group: check its unit (a "
-                           "factor 9.81 is g vs m/s^2); its mode-shape entries scale with it")
-    return out
-
-
 def _run(y: np.ndarray, fs: float, i: int, orders: Sequence[int], f_range: tuple[float, float] | None,
          zeta_max: float, names: Sequence[str], tol: tuple[float, float, float], d_max: float,
          min_fraction: float) -> tuple[list[Mode], Poles, np.ndarray]:
@@ -223,8 +201,9 @@ def identify_modes(y: np.ndarray, fs: float, *, names: Sequence[str] | None = No
                    block_rows: int | None = None, max_order: int = 60,
                    f_range: tuple[float, float] | None = None, zeta_max: float = 0.1,
                    tol: tuple[float, float, float] = (0.01, 0.05, 0.02), d_max: float = 0.05,
-                   min_fraction: float = 0.3, segments: int = 5) -> OMAResult:
-    """Modes of an output-only record, each with a segment-statistics uncertainty (module docstring).
+                   min_fraction: float = 0.3, segments: int = 5, uncertainty: str = "jackknife",
+                   min_cycles: float = 10.0) -> OMAResult:
+    """Modes of an output-only record, each with a jackknife uncertainty (module docstring).
 
     Parameters
     ----------
@@ -248,7 +227,12 @@ def identify_modes(y: np.ndarray, fs: float, *, names: Sequence[str] | None = No
     d_max, min_fraction : float
         Clustering (:func:`cluster_poles`).
     segments : int
-        K non-overlapping segments for the uncertainty (0 or 1: none; NaN uncertainties).
+        K contiguous blocks (segments) of the record for the uncertainty (0 or 1: none; NaN uncertainties).
+    min_cycles : float
+        A mode whose period the record spans fewer times than this is dropped (and named).
+    uncertainty : {"jackknife", "segments"}
+        ``jackknife`` (default): delete-one-block jackknife, each replicate is the record without one block
+        (module docstring, step 4); ``segments``: the standard error of the K segments' own estimates.
 
     Returns
     -------
@@ -261,31 +245,60 @@ def identify_modes(y: np.ndarray, fs: float, *, names: Sequence[str] | None = No
         raise ValueError(f"sample rate must be a positive number, got {fs}")
     if max_order < 2:
         raise ValueError(f"max_order must be >= 2, got {max_order}")
+    if uncertainty not in ("jackknife", "segments"):
+        raise ValueError(f"uncertainty must be 'jackknife' or 'segments', got {uncertainty!r}")
     nm = _names_or_default(names, y.shape[1])
     n = y.shape[0]
-    y, nm, diag = _usable(y, nm, min_samples=max(64, n // 10))
-    if not nm:
-        raise ValueError("no usable channel (all dead or flat): " + "; ".join(diag))
-    l = len(nm)
-    i = block_rows
-    if i is None:
+
+    def rows(l: int) -> int:
+        if block_rows is not None:
+            return block_rows
         i_lag = int(math.ceil(fs / f_range[0] / 2)) if f_range is not None and f_range[0] > 0 else 0
-        i = max(int(math.ceil(max_order / l)) + 1, min(100, max(i_lag, 20)))
+        return max(int(math.ceil(max_order / max(l, 1))) + 1, min(100, max(i_lag, 20)))
+
+    keep, diag = screen_channels(y, nm, min_samples=max(64, n // 10), max_lag=2 * rows(len(nm)) - 1)
+    y, nm = y[:, keep], [nm[k] for k in keep]
+    if not nm:
+        raise ValueError("no usable channel (all dead, flat, clipped or in a wrong unit): " + "; ".join(diag))
+    i = rows(len(nm))
     orders = list(range(2, max_order + 1, 2))
     seg_n = n // segments if segments > 1 else 0
     if n < 8 * i:
         raise ValueError(f"record of {n} samples ({n / fs:.1f} s) is too short for {i} block rows "
                          f"(needs {8 * i} samples)")
     modes, poles, cl = _run(y, fs, i, orders, f_range, zeta_max, nm, tol, d_max, min_fraction)
+    short = [m for m in modes if m.f_hz * n / fs < min_cycles]
+    for m in short:
+        diag.append(f"{m.f_hz:.4g} Hz: dropped: the record ({n / fs:.4g} s) spans only {m.f_hz * n / fs:.1f} "
+                    f"of its periods (< {min_cycles:g}): too short to tell a mode from noise")
+    if short:
+        modes = [m for m in modes if m not in short]
+        cl = np.full(len(cl), -1)
+        for k, m in enumerate(modes):
+            cl[m.members] = k
     if not modes:
         diag.append("no stable mode found (too short, too noisy or no resonance in the band)")
     used = 0
     if seg_n >= 8 * i and modes:
+        if uncertainty == "jackknife":
+            S, N = block_lag_products(y, 2 * i - 1, segments)
+            St, Nt = S.sum(axis=0), N.sum(axis=0)
+
+            def replicate(k: int) -> list[Mode]:
+                Nk = Nt - N[k]
+                if np.any(Nk < 2 * (2 * i - 1)):
+                    raise ValueError("too few finite samples without it")
+                p = stabilisation(poles_from_correlations((St - S[k]) / Nk, fs, i, orders, f_range=f_range,
+                                                          zeta_max=zeta_max), *tol)
+                return cluster_poles(p, d_max, min_fraction)[0]
+        else:
+            def replicate(k: int) -> list[Mode]:
+                return _run(y[k * seg_n:(k + 1) * seg_n], fs, i, orders, f_range, zeta_max, nm, tol, d_max,
+                            min_fraction)[0]
         fs_, zs_ = [[] for _ in modes], [[] for _ in modes]
         for k in range(segments):
-            ys = y[k * seg_n:(k + 1) * seg_n]
             try:
-                sm, _p, _c = _run(ys, fs, i, orders, f_range, zeta_max, nm, tol, d_max, min_fraction)
+                sm = replicate(k)
             except ValueError as exc:  # a segment mostly in a gap
                 diag.append(f"segment {k + 1}/{segments}: skipped ({exc})")
                 continue
@@ -301,13 +314,15 @@ def identify_modes(y: np.ndarray, fs: float, *, names: Sequence[str] | None = No
                     fs_[j].append(sm[b].f_hz)
                     zs_[j].append(sm[b].zeta)
         for j, m in enumerate(modes):
-            m.n_segments = len(fs_[j])
-            if m.n_segments >= 2:
-                m.f_std_hz = float(np.std(fs_[j], ddof=1) / math.sqrt(m.n_segments))
-                m.zeta_std = float(np.std(zs_[j], ddof=1) / math.sqrt(m.n_segments))
+            k_m = m.n_segments = len(fs_[j])
+            if k_m >= 2:
+                # jackknife: (K-1)/K sum (x_(k) - mean)^2 = (K-1)^2/K s^2; segments: s^2 / K
+                scale = (k_m - 1) / math.sqrt(k_m) if uncertainty == "jackknife" else 1 / math.sqrt(k_m)
+                m.f_std_hz = float(np.std(fs_[j], ddof=1) * scale)
+                m.zeta_std = float(np.std(zs_[j], ddof=1) * scale)
     elif segments > 1 and modes:
         diag.append(f"segments of {seg_n} samples are too short for {i} block rows: no uncertainty")
-    return OMAResult(modes, poles, nm, float(fs), i, used, diag, cl, f_range)
+    return OMAResult(modes, poles, nm, float(fs), i, used, diag, cl, f_range, uncertainty)
 
 
 def _names_or_default(names: Sequence[str] | None, c: int) -> list[str]:
