@@ -1,0 +1,285 @@
+"""Steady-state Kalman filter and Rauch-Tung-Striebel smoother on an :class:`EstimatorModel`.
+
+Filter algebra: scipy and numpy only. The steady-state predicted covariance is the stabilising solution of
+the discrete algebraic Riccati equation (``scipy.linalg.solve_discrete_are`` on the dual pair
+``(Phi^T, H^T)``), the smoothed one that of a Stein equation (``scipy.linalg.solve_discrete_lyapunov``).
+Neither filterpy nor pykalman is used: both propagate the full covariance every step in Python (``O(n^3)``
+per step, what :class:`CovarianceFilter` does here as the baseline), neither has a steady-state form, and
+pykalman's smoother keeps every covariance (``n_t n^2`` floats: tens of GB for 1 h at 20 Hz with 300
+states). BENCHMARKS.md ``## estimation`` has the measured ratio.
+
+Steady-state forms (``P`` predicted, ``Pf`` filtered covariance; ``S = H P H^T + R``)::
+
+    K  = P H^T S^-1,           Pf = P - K S K^T
+    x_f[k] = F x_f[k-1] + K y[k],   F = (I - K H) Phi        (filter; innovation e = y - H Phi x_f[k-1])
+    J  = Pf Phi^T P^-1,        Ps - J Ps J^T = Pf - J P J^T    (smoother gain, smoothed covariance)
+    x_s[k] = x_f[k] + J (x_s[k+1] - Phi x_f[k])
+
+The smoother stores only the filtered states (``n_t x n`` floats) and the constant gains. The stated
+covariances are the steady-state ones: exact once the filter has run for a few of its time constants;
+near the start (filter) and the end (smoother) the true ones are larger.
+
+Missing samples (NaN) select the gain of the channels present at that step (one Riccati solution per
+pattern of present channels, cached): an approximation of the time-varying filter during a gap.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.linalg as sla
+from scipy.stats import chi2
+
+from skewwind_ros.estimation.model import EstimatorModel, check_detectability
+
+__all__ = ["SteadyStateGain", "steady_state_gain", "SteadyStateFilter", "FilterResult", "CovarianceFilter",
+           "fit_load_scale", "nis_band"]
+
+
+@dataclass(frozen=True)
+class SteadyStateGain:
+    """Constant gains of one set of present channels ``keep`` (indices into the model's channels)."""
+
+    keep: np.ndarray
+    K: np.ndarray
+    F: np.ndarray
+    HPhi: np.ndarray
+    S_inv: np.ndarray
+    logdet_S: float
+    P: np.ndarray
+    Pf: np.ndarray
+    warnings: tuple
+
+
+def steady_state_gain(model: EstimatorModel, keep: Sequence[int] | None = None) -> SteadyStateGain:
+    """Solve the Riccati equation for the channels ``keep`` (default all) of ``model``.
+
+    Raises :class:`~skewwind_ros.estimation.model.DetectabilityError` (or ValueError) when no stabilising
+    steady-state filter exists, and ValueError if the resulting filter would not be stable.
+    """
+    Phi, Qd = model.discrete
+    idx = np.arange(len(model.channels)) if keep is None else np.asarray(keep, int)
+    H, R = model.H[idx], np.diag(model.R[idx])
+    warn = tuple(check_detectability(Phi, H)) if idx.size else ()
+    n = Phi.shape[0]
+    if idx.size == 0:
+        P = model.prior_covariance()
+        K = np.zeros((n, 0))
+    else:
+        try:
+            P = sla.solve_discrete_are(Phi.T, H.T, Qd, R, balanced=True)
+        except (np.linalg.LinAlgError, ValueError) as e:
+            raise ValueError(f"no steady-state Kalman filter for channels {idx.tolist()}: {e}") from None
+        P = 0.5 * (P + P.T)
+        S = H @ P @ H.T + R
+        K = sla.solve(S, H @ P, assume_a="pos").T
+    S = H @ P @ H.T + R
+    Pf = P - K @ S @ K.T
+    Pf = 0.5 * (Pf + Pf.T)
+    F = (np.eye(n) - K @ H) @ Phi
+    rho = float(np.abs(np.linalg.eigvals(F)).max())
+    if not rho < 1.0:
+        raise ValueError(f"the steady-state filter is not stable (spectral radius {rho:.6f} >= 1)")
+    S_inv = np.linalg.inv(S) if idx.size else np.zeros((0, 0))
+    logdet = float(np.linalg.slogdet(S)[1]) if idx.size else 0.0
+    return SteadyStateGain(idx, K, np.ascontiguousarray(F), H @ Phi, S_inv, logdet, P, Pf, warn)
+
+
+def nis_band(dof: int, confidence: float = 0.99) -> tuple[float, float]:
+    """Two-sided chi-square band of a sum of normalised innovations squared with ``dof`` degrees of
+    freedom (window length x channels): ``(lo, hi)``."""
+    a = 0.5 * (1.0 - confidence)
+    return float(chi2.ppf(a, dof)), float(chi2.ppf(1.0 - a, dof))
+
+
+@dataclass
+class FilterResult:
+    """States ``x (n_t, n)`` (filtered or smoothed), innovations ``e (n_t, m)`` (NaN where missing),
+    normalised innovations squared ``nis (n_t,)``, channels present ``m_k (n_t,)``, log-likelihood."""
+
+    x: np.ndarray
+    e: np.ndarray
+    nis: np.ndarray
+    m_k: np.ndarray
+    loglik: float
+
+
+class SteadyStateFilter:
+    """Steady-state Kalman filter and RTS smoother (module docstring) of ``model``.
+
+    Parameters
+    ----------
+    model : EstimatorModel
+    keep : sequence of int, optional
+        Channels used (default all; a held-out sensor is left out here).
+    """
+
+    def __init__(self, model: EstimatorModel, keep: Sequence[int] | None = None):
+        self.model = model
+        self.keep = np.arange(len(model.channels)) if keep is None else np.asarray(keep, int)
+        self._gains: dict[bytes, SteadyStateGain] = {}
+        self.gain = self.gain_for(np.ones(self.keep.size, bool))
+        self._J = None
+
+    def gain_for(self, present: np.ndarray) -> SteadyStateGain:
+        """The gain for the subset ``present`` (bool over ``keep``) of the channels (cached)."""
+        key = np.asarray(present, bool).tobytes()
+        if key not in self._gains:
+            self._gains[key] = steady_state_gain(self.model, self.keep[np.asarray(present, bool)])
+        return self._gains[key]
+
+    @property
+    def warnings(self) -> tuple:
+        return self.gain.warnings
+
+    # ------------------------------------------------------------------ filter
+    def filter(self, y: np.ndarray, x0: np.ndarray | None = None) -> FilterResult:
+        """Filter ``y (n_t, len(keep))`` (columns = the kept channels; NaN = missing).
+
+        Cost per step: one ``n x n`` matrix-vector product (``F x``); ``K y`` and the innovations are
+        computed for all steps at once.
+        """
+        y = np.asarray(y, float)
+        m = self.keep.size
+        if y.ndim != 2 or y.shape[1] != m:
+            raise ValueError(f"y: expected (n_t, {m}), got {y.shape}")
+        n_t, n = y.shape[0], self.model.n
+        present = np.isfinite(y)
+        pat, inv = np.unique(present, axis=0, return_inverse=True)
+        inv = np.asarray(inv).reshape(-1)
+        X = np.empty((n_t, n))
+        Fs = []
+        for j, p in enumerate(pat):
+            g = self.gain_for(p)
+            rows = inv == j
+            X[rows] = y[rows][:, p] @ g.K.T
+            Fs.append(g.F)
+        x = np.zeros(n) if x0 is None else np.asarray(x0, float)
+        if len(Fs) == 1:
+            F = Fs[0]
+            for k in range(n_t):
+                x = F @ x
+                x += X[k]
+                X[k] = x
+        else:
+            for k in range(n_t):
+                x = Fs[inv[k]] @ x
+                x += X[k]
+                X[k] = x
+        return self._innovations(y, X, present, pat, inv, x0)
+
+    def _innovations(self, y, X, present, pat, inv, x0) -> FilterResult:
+        n_t = y.shape[0]
+        Xp = np.vstack([np.zeros((1, X.shape[1])) if x0 is None else np.asarray(x0, float)[None], X[:-1]])
+        e = np.full(y.shape, np.nan)
+        nis = np.zeros(n_t)
+        ll = 0.0
+        for j, p in enumerate(pat):
+            g = self.gain_for(p)
+            rows = inv == j
+            ej = y[rows][:, p] - Xp[rows] @ g.HPhi.T
+            e[np.ix_(rows, p)] = ej
+            nis[rows] = np.einsum("ti,ij,tj->t", ej, g.S_inv, ej)
+            ll += -0.5 * float(nis[rows].sum() + rows.sum() * (g.logdet_S + p.sum() * np.log(2 * np.pi)))
+        return FilterResult(X, e, nis, present.sum(1), ll)
+
+    # ---------------------------------------------------------------- smoother
+    @property
+    def smoother_gain(self) -> tuple[np.ndarray, np.ndarray]:
+        """``J`` and the smoothed steady-state covariance ``Ps`` (all kept channels present)."""
+        if self._J is None:
+            g = self.gain
+            Phi, _ = self.model.discrete
+            J = sla.solve(g.P, Phi @ g.Pf, assume_a="sym").T  # Pf Phi^T P^-1 (P, Pf symmetric)
+            Ps = sla.solve_discrete_lyapunov(J, g.Pf - J @ g.P @ J.T)
+            self._J = (np.ascontiguousarray(J), 0.5 * (Ps + Ps.T))
+        return self._J
+
+    def smooth(self, y: np.ndarray) -> FilterResult:
+        """Filter, then the steady-state RTS pass backwards; returns the smoothed states (innovations and
+        likelihood of the filter). Memory: two ``n_t x n`` arrays."""
+        res = self.filter(y)
+        J, _ = self.smoother_gain
+        Phi, _ = self.model.discrete
+        X = res.x
+        xs = X[-1].copy()  # x_s[n-1] = x_f[n-1]
+        X -= X @ (J @ Phi).T  # b[k] = x_f[k] - J Phi x_f[k], in place: x_s[k] = J x_s[k+1] + b[k]
+        X[-1] = xs
+        for k in range(X.shape[0] - 2, -1, -1):
+            xs = J @ xs
+            xs += X[k]
+            X[k] = xs
+        res.x = X
+        return res
+
+    # ------------------------------------------------------------------ outputs
+    def std(self, rows: np.ndarray, smoothed: bool = False) -> np.ndarray:
+        """Standard deviation of the outputs ``rows @ x`` (steady state; filtered or smoothed)."""
+        P = self.smoother_gain[1] if smoothed else self.gain.Pf
+        return np.sqrt(np.maximum(np.einsum("ij,jk,ik->i", rows, P, rows, optimize=True), 0.0))
+
+
+def fit_load_scale(model_for_scale, y: np.ndarray, keep: Sequence[int] | None = None,
+                   decades: tuple[float, float] = (-4.0, 4.0), n_grid: int = 9, refine: int = 4) -> float:
+    """The load-intensity factor of maximum innovation likelihood (steady-state filter).
+
+    ``model_for_scale(s)`` builds the :class:`EstimatorModel` with the load intensity times ``s``. A log
+    grid of ``n_grid`` factors over ``10**decades``, then ``refine`` bisections around the best (each one
+    Riccati solution and one filter pass).
+    """
+    def ll(log_s: float) -> float:
+        try:
+            return SteadyStateFilter(model_for_scale(10.0**log_s), keep).filter(y).loglik
+        except ValueError:
+            return -np.inf
+
+    grid = np.linspace(decades[0], decades[1], n_grid)
+    vals = np.array([ll(g) for g in grid])
+    i = int(np.argmax(vals))
+    best, h = grid[i], grid[1] - grid[0]
+    bval = vals[i]
+    for _ in range(refine):
+        h /= 2
+        for c in (best - h, best + h):
+            v = ll(c)
+            if v > bval:
+                best, bval = c, v
+    if not np.isfinite(bval):
+        raise ValueError("no load intensity gives a stable steady-state filter")
+    return float(10.0**best)
+
+
+class CovarianceFilter:
+    """The full time-varying Kalman filter (covariance propagated every step, ``O(n^3)`` per step): the
+    baseline of the benchmark and an independent check of the steady-state one."""
+
+    def __init__(self, model: EstimatorModel, keep: Sequence[int] | None = None,
+                 P0: np.ndarray | None = None):
+        self.model = model
+        self.keep = np.arange(len(model.channels)) if keep is None else np.asarray(keep, int)
+        self.P = model.prior_covariance().copy() if P0 is None else np.array(P0, float)
+
+    def filter(self, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Filtered states ``(n_t, n)`` and filtered covariances' diagonal ``(n_t, n)``."""
+        Phi, Qd = self.model.discrete
+        H, Rfull = self.model.H[self.keep], self.model.R[self.keep]
+        n = Phi.shape[0]
+        x = np.zeros(n)
+        P = self.P
+        X = np.empty((y.shape[0], n))
+        D = np.empty_like(X)
+        for k, yk in enumerate(np.asarray(y, float)):
+            x = Phi @ x
+            P = Phi @ P @ Phi.T + Qd
+            ok = np.isfinite(yk)
+            Hk = H[ok]
+            S = Hk @ P @ Hk.T + np.diag(Rfull[ok])
+            K = sla.solve(S, Hk @ P, assume_a="pos").T
+            x = x + K @ (yk[ok] - Hk @ x)
+            P = P - K @ S @ K.T
+            P = 0.5 * (P + P.T)
+            X[k], D[k] = x, np.diag(P)
+        self.P = P
+        return X, D
