@@ -80,6 +80,9 @@ CASES = [
     (["calibrate", "bergsoysund", "{d}/absent_modes.json"], "absent_modes.json"),
     (["calibrate", "bergsoysund", "x.json", "--upper", "0.5"], "argument --upper: 0.5: must be > 1"),
     (["calibrate", "bergsoysund", "{d}/typo.yaml"], "not a modes.json"),
+    (["estimate", "{d}/absent_bag"], "absent_bag"),
+    (["estimate", "x", "--tau-s", "0"], "argument --tau-s: 0: must be > 0 s"),
+    (["estimate", "x", "--bridge", "nosuch"], "unknown bridge 'nosuch'"),
     (["nosuchcommand"], "unknown command 'nosuchcommand'"),
 ]
 

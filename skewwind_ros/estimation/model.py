@@ -262,13 +262,18 @@ def check_detectability(Phi: np.ndarray, H: np.ndarray, warn_rate: float = 1e-4,
     ``1 - warn_rate < |lam| < 1`` failing the same test are returned as warnings: stable, but their
     estimate reverts to the prior over about ``dt / (1 - |lam|)``.
     """
-    lam = np.linalg.eigvals(Phi)
+    lam, V = np.linalg.eig(Phi)
     n = Phi.shape[0]
     Hn = H / max(float(np.linalg.norm(H, 2)), np.finfo(float).tiny)
-    cand = lam[np.abs(lam) > 1.0 - warn_rate]
+    near = np.abs(lam) > 1.0 - warn_rate
+    # cheap first: an eigenvector the sensors see, of an eigenvalue that is not repeated, passes
+    hv = np.linalg.norm(Hn @ V, axis=0) / np.maximum(np.linalg.norm(V, axis=0), np.finfo(float).tiny)
+    gap = np.abs(lam[:, None] - lam[None, :]) + np.eye(n)
+    repeated = (gap < 1e-6).any(axis=1)
+    cand = lam[near & ((hv <= 1e3 * rel_tol) | repeated)]
     centres: list[complex] = []
     for c in cand[np.argsort(-np.abs(cand))]:
-        if not any(abs(c - d) < 1e-9 for d in centres):
+        if not any(abs(c - d) < 1e-6 for d in centres):
             centres.append(c)
     bad, weak = [], []
     for c in centres:
