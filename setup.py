@@ -34,6 +34,7 @@ NODES = [
     "structure",
     "flutter_monitor",
     "modal_tracker",  # rolling-window OMA of measured accelerations (identification/tracker.py)
+    "state_estimator",  # Kalman filter of the measured sensors: response everywhere (estimation/)
     "recorder",
     "replay",
     "zenoh_bridge",

@@ -37,6 +37,7 @@ __all__ = [
     "FLUTTER_POLAR_TOPIC", "DIAGNOSTICS_TOPIC", "CLOCK_TOPIC", "WIND_TOPIC", "BATCH_TOPIC", "FORCE_TOPIC",
     "MOTION_TOPIC", "SENSORS_TOPIC", "NODES_TOPIC", "READY_TOPIC", "ros_name", "ros_names",
     "MODAL_MODES_TOPIC", "MODAL_TRACKS_TOPIC", "MODAL_DRIFT_TOPIC",
+    "ESTIMATED_SENSORS_TOPIC", "ESTIMATED_NODES_TOPIC",
 ]
 
 #: Prefix of every topic of the twin except ``/diagnostics`` and ``/clock``.
@@ -77,6 +78,10 @@ MODAL_MODES_TOPIC = NAMESPACE + "modal/modes"
 MODAL_TRACKS_TOPIC = NAMESPACE + "modal/tracks"
 #: The modal tracker's drift status, one status per track seen in the window.
 MODAL_DRIFT_TOPIC = NAMESPACE + "modal/drift"
+#: The state estimator's estimated response at its virtual sensors, with standard deviations (table).
+ESTIMATED_SENSORS_TOPIC = NAMESPACE + "estimated/sensors"
+#: The state estimator's estimated dynamic displacement at every girder node, with standard deviations.
+ESTIMATED_NODES_TOPIC = NAMESPACE + "estimated/nodes"
 #: Per-node health (the ROS convention's name).
 DIAGNOSTICS_TOPIC = "/diagnostics"
 #: Simulation clock (lockstep and replay; the ROS convention's name).
@@ -148,6 +153,8 @@ TOPICS: tuple[Topic, ...] = (
     Topic(MODAL_MODES_TOPIC, _STRING, "stream"),
     Topic(MODAL_TRACKS_TOPIC, _STRING, "stream"),
     Topic(MODAL_DRIFT_TOPIC, _DIAG, "stream"),
+    Topic(ESTIMATED_SENSORS_TOPIC, _CLOUD, "stream"),
+    Topic(ESTIMATED_NODES_TOPIC, _CLOUD, "stream"),
     Topic(DIAGNOSTICS_TOPIC, _DIAG, "reliable"),
     Topic(CLOCK_TOPIC, "rosgraph_msgs/msg/Clock", "stream"),
     Topic(WIND_TOPIC, _CLOUD, "stream"),
@@ -283,4 +290,13 @@ TABLES: dict[str, TableLayout] = {
     SENSORS_TOPIC: TableLayout(
         ("ax", "ay", "az", "dx", "dy", "dz"), "bridge", "sensors (description order)",
         "dynamic acceleration [m/s^2] x3 and total displacement (mean + dynamic) [m] x3 in Gs"),
+    ESTIMATED_SENSORS_TOPIC: TableLayout(
+        ("ax", "ay", "az", "dx", "dy", "dz", "sax", "say", "saz", "sdx", "sdy", "sdz"), "bridge",
+        "virtual sensors (state_estimator parameter virtual_sensors)",
+        "estimated dynamic acceleration [m/s^2] x3 and dynamic displacement [m] x3 in Gs, then their "
+        "standard deviations (same units)"),
+    ESTIMATED_NODES_TOPIC: TableLayout(
+        ("dx", "dy", "dz", "rx", "ry", "rz", "sdx", "sdy", "sdz", "srx", "sry", "srz"), "bridge",
+        "girder nodes", "estimated dynamic displacement [m] x3 and rotation [rad] x3 in Gs, then their "
+        "standard deviations (same units)"),
 }

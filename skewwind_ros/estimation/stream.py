@@ -1,0 +1,153 @@
+"""The estimator one sample at a time (what the ``state_estimator`` node runs), with its fault handling.
+
+Per sample ``y (m,)`` (the model's channels, NaN = missing):
+
+* the record's slow mean is removed from every channel (exponential mean, time constant ``mean_tau_s``:
+  gravity or an offset in an accelerometer, the static displacement in a GNSS receiver; the dynamic
+  response starts at the first mode, far above ``1 / (2 pi mean_tau_s)``);
+* a channel missing for one sample enters with a zero innovation (the prediction stands in); a channel
+  missing (NaN, or beyond the plausibility gate) for ``dead_after`` samples in a row is **dead**: the filter
+  switches to the steady-state gain of the live channels (one Riccati solution per set of live channels,
+  cached) and names it; a dead channel with ``dead_after`` good samples in a row is live again;
+* the normalised innovation squared (NIS) is summed over a sliding window of ``nis_window`` samples; the sum
+  outside its two-sided chi-square band (``confidence``) means the model and the data disagree (a wrong
+  model, a sensor with a wrong sign or axis); it clears by itself when the window is back inside;
+* a state that is not finite or leaves ``bound_k`` standard deviations of the model's stationary
+  distribution (a filter that would go unstable) is reset to zero and reported: no estimate then.
+"""
+
+from __future__ import annotations
+
+from collections import deque
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from skewwind_ros.estimation.kalman import SteadyStateFilter, nis_band
+from skewwind_ros.estimation.model import EstimatorModel
+
+__all__ = ["StreamingEstimator", "StepStatus"]
+
+
+@dataclass
+class StepStatus:
+    """What one :meth:`StreamingEstimator.step` found: ``ok`` (an estimate was made), dead channel names,
+    channels missing at this sample, the NIS window's sum, band and verdict, a reset message."""
+
+    ok: bool
+    dead: list = field(default_factory=list)
+    missing: list = field(default_factory=list)
+    nis_sum: float = float("nan")
+    nis_band: tuple = (float("nan"), float("nan"))
+    nis_level: str = "filling"
+    reset: str = ""
+
+
+class StreamingEstimator:
+    """Steady-state filter of ``model`` fed one sample at a time (module docstring).
+
+    Parameters
+    ----------
+    model : EstimatorModel
+    dead_after : int
+        Samples in a row missing before a channel is dead (and good before it is live again).
+    nis_window : int
+        Samples in the NIS window.
+    confidence : float
+        Two-sided confidence of the NIS band.
+    mean_tau_s : float
+        Time constant of the removed running mean [s] (0: none).
+    gate : (m,) array, optional
+        Plausibility limit of ``|y|`` per channel (beyond: missing).
+    bound_k : float
+        Reset beyond this many stationary standard deviations of any state.
+    kf : SteadyStateFilter, optional
+        The model's filter if already solved.
+    """
+
+    def __init__(self, model: EstimatorModel, dead_after: int = 100, nis_window: int = 1200,
+                 confidence: float = 0.999, mean_tau_s: float = 600.0, gate=None, bound_k: float = 50.0,
+                 kf: SteadyStateFilter | None = None):
+        self.dead_after, self.nis_window = int(dead_after), int(nis_window)
+        self.confidence = float(confidence)
+        self.mean_tau_s, self.bound_k = float(mean_tau_s), float(bound_k)
+        m = len(model.channels)
+        self.gate = np.full(m, np.inf) if gate is None else np.asarray(gate, float)
+        self.set_model(model, kf)
+        self.x = np.zeros(model.n)
+        self.mean = np.full(m, np.nan)
+        self.miss_run = np.zeros(m, int)
+        self.good_run = np.full(m, self.dead_after, int)
+        self.dead = np.zeros(m, bool)
+        self._nis: deque = deque()
+        self._nis_sum = 0.0
+        self._dof = 0
+
+    def set_model(self, model: EstimatorModel, kf: SteadyStateFilter | None = None) -> None:
+        """Use ``model`` from now on (a new mean wind), keeping the state (same state space); ``kf`` its
+        filter if already solved (e.g. in a worker thread)."""
+        self.model = model
+        self.kf = SteadyStateFilter(model) if kf is None else kf
+        try:
+            self.bound = self.bound_k * np.sqrt(np.diag(model.prior_covariance()))
+        except ValueError:
+            self.bound = np.full(model.n, np.inf)
+
+    def _channels(self, y: np.ndarray) -> np.ndarray:
+        bad = ~np.isfinite(y) | (np.abs(y) > self.gate)
+        self.miss_run = np.where(bad, self.miss_run + 1, 0)
+        self.good_run = np.where(bad, 0, self.good_run + 1)
+        self.dead |= self.miss_run >= self.dead_after
+        self.dead &= ~(self.good_run >= self.dead_after)
+        return bad
+
+    def step(self, y: np.ndarray, dt: float | None = None) -> tuple[np.ndarray | None, StepStatus]:
+        """Advance one sample; returns the state (or None when no estimate can be given) and the status."""
+        y = np.asarray(y, float).copy()
+        bad = self._channels(y)
+        y[bad] = np.nan
+        if self.mean_tau_s > 0:
+            first = np.isnan(self.mean) & ~bad
+            self.mean[first] = y[first]
+            w = min(1.0, (dt or self.model.dt) / self.mean_tau_s)
+            upd = ~bad & ~first
+            self.mean[upd] += w * (y[upd] - self.mean[upd])
+            y = y - np.nan_to_num(self.mean)
+        live = ~self.dead
+        g = self.kf.gain_for(live)
+        x_p = self.model.discrete[0] @ self.x
+        yl = y[live]
+        e = yl - g.HPhi @ self.x
+        e[~np.isfinite(e)] = 0.0  # a missing sample: the prediction stands in
+        x = x_p + g.K @ e
+        names = [c.name for c in self.model.channels]
+        st = StepStatus(ok=True, dead=[n for n, d in zip(names, self.dead) if d],
+                        missing=[n for n, b, d in zip(names, bad, self.dead) if b and not d])
+        if yl.size and np.isfinite(yl).all():
+            self._push_nis(float(e @ g.S_inv @ e), yl.size)  # the innovation evidence survives a reset
+        self._nis_status(st)
+        if not (np.all(np.isfinite(x)) and np.all(np.abs(x) <= self.bound)):
+            worst = int(np.nanargmax(np.abs(x) / self.bound)) if np.all(np.isfinite(x)) else -1
+            self.x = np.zeros_like(x)
+            st.ok, st.reset = False, ("non-finite state" if worst < 0 else
+                                      f"state {worst} beyond {self.bound_k:g} stationary standard deviations")
+            return None, st
+        self.x = x
+        return x, st
+
+    def _push_nis(self, nis: float, dof: int) -> None:
+        self._nis.append((nis, dof))
+        self._nis_sum += nis
+        self._dof += dof
+        while len(self._nis) > self.nis_window:
+            a, b = self._nis.popleft()
+            self._nis_sum -= a
+            self._dof -= b
+
+    def _nis_status(self, st: StepStatus) -> None:
+        st.nis_sum = self._nis_sum
+        if len(self._nis) < self.nis_window:
+            return
+        lo, hi = nis_band(self._dof, self.confidence)
+        st.nis_band = (lo, hi)
+        st.nis_level = "high" if self._nis_sum > hi else "low" if self._nis_sum < lo else "ok"

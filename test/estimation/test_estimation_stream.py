@@ -1,0 +1,80 @@
+"""The streaming estimator's fault handling (ROS-free): the innovation test that fires on a wrong sign and
+clears by itself, a dead channel degrading to the others and coming back, and no NaN or unbounded estimate."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from skewwind_ros.estimation import EstimatorModel, SteadyStateFilter, flat_load_model
+from skewwind_ros.estimation.model import make_sensor
+from skewwind_ros.estimation.stream import StreamingEstimator
+from skewwind_ros.structure import load_bridge, modal_model
+
+
+@pytest.fixture(scope="module")
+def drawn():
+    modal = modal_model(load_bridge("section_3dof"))
+    br = modal.bridge
+    sens = [make_sensor(br, f"a{i}", "accelerometer", br.length * f, (0.0, y, 0.0))
+            for i, (f, y) in enumerate(((0.3, 3.0), (0.7, -3.0)))]
+    model = EstimatorModel(modal, 0.05, flat_load_model(modal, 1e4), sens, {"accelerometer": 0.01})
+    Phi, Qd = model.discrete
+    rng = np.random.default_rng(4)
+    n_t, n = 6000, Phi.shape[0]
+    L = np.linalg.cholesky(Qd + 1e-30 * np.eye(n))
+    x, X = np.zeros(n), np.empty((n_t, n))
+    for k, w in enumerate(rng.standard_normal((n_t, n)) @ L.T):
+        x = Phi @ x + w
+        X[k] = x
+    y = X @ model.H.T + rng.standard_normal((n_t, len(model.channels))) * np.sqrt(model.R)
+    return model, X, y
+
+
+def _run(est, y):
+    return [est.step(row) for row in y]
+
+
+def test_innovation_test_fires_on_a_wrong_sign_and_clears(drawn):
+    model, _X, y = drawn
+    est = StreamingEstimator(model, dead_after=50, nis_window=400, mean_tau_s=0.0)
+    yy = y.copy()
+    yy[2000:3000, 2] *= -1.0  # a0/z mounted upside down for 50 s
+    levels = [st.nis_level for _x, st in _run(est, yy)]
+    assert set(levels[500:2000]) == {"ok"}
+    assert levels[2600] == "high" and levels[2999] == "high"  # (the state may be reset meanwhile)
+    assert set(levels[4500:]) == {"ok"}  # cleared by itself: window past it, the filter re-converged
+
+
+def test_dead_channel_degrades_and_returns(drawn):
+    model, X, y = drawn
+    est = StreamingEstimator(model, dead_after=20, nis_window=400, mean_tau_s=0.0)
+    yy = y.copy()
+    yy[1000:2000, 0:3] = np.nan  # sensor a0 silent for 50 s
+    out = _run(est, yy)
+    assert out[1010][1].dead == [] and out[1010][1].missing == ["a0/x", "a0/y", "a0/z"]
+    assert out[1500][1].dead == ["a0/x", "a0/y", "a0/z"] and out[1500][0] is not None
+    assert out[2100][1].dead == []
+    # during the outage the estimate of a0 comes from a1 and the model: within its (larger) stated band
+    keep = np.flatnonzero([c.sensor == "a1" for c in model.channels])
+    sd = SteadyStateFilter(model, keep).std(model.H[:3])
+    est_a0 = np.array([x for x, _s in out[1200:2000]]) @ model.H[:3].T
+    truth = X[1200:2000] @ model.H[:3].T
+    assert np.mean(np.abs(est_a0 - truth) <= 2 * sd) > 0.9
+
+
+def test_never_nan_or_unbounded(drawn):
+    model, _X, y = drawn
+    est = StreamingEstimator(model, dead_after=20, nis_window=400, mean_tau_s=0.0,
+                             gate=np.full(len(model.channels), 1e3))
+    yy = y[:600].copy()
+    yy[300, 1] = np.inf
+    yy[301, 2] = 1e9  # beyond the gate: a missing sample
+    out = _run(est, yy)
+    assert all(x is not None and np.all(np.isfinite(x)) for x, _s in out)
+    assert out[300][1].missing == ["a0/y"] and out[301][1].missing == ["a0/z"]
+    est.x = est.x + 1e12  # a state no stable filter reaches: reset, no estimate
+    x, st = est.step(y[600])
+    assert x is None and "stationary standard deviations" in st.reset
+    x, st = est.step(y[601])
+    assert x is not None and np.all(np.isfinite(x))
