@@ -23,7 +23,7 @@ import numpy as np
 
 from skewwind_ros.bag.series import read_series, to_grid
 from skewwind_ros.cli._args import Parser, number, positive_int, report
-from skewwind_ros.estimation import SteadyStateFilter, score_channels
+from skewwind_ros.estimation import SteadyStateFilter, score_channels, steady_state_gain
 from skewwind_ros.estimation.build import VARIANTS, base_load_model, fitted_scale, model_factory
 from skewwind_ros.estimation.model import twin_parts
 from skewwind_ros.structure.bridge import load_bridge
@@ -214,6 +214,9 @@ def run(args) -> dict[str, Any]:
     parts, storm, what = _model_parts(args, bs)
     modal = parts["modal"]
     sensors, notes = _sensors(modal.bridge, kinds, data)
+    for d in (bs.description or {}).get("sensors", []):  # described by an import, never published
+        if isinstance(d, dict) and d.get("kind") in KINDS and d.get("id") not in kinds:
+            notes.append(f"{d.get('id')}: no samples in the bag (dead channel), left out")
     if len(sensors) < 2:
         raise ValueError(f"{len(sensors)} usable sensor(s) in the bag: leave-one-out needs at least 2 "
                          f"({notes})")
@@ -226,6 +229,8 @@ def run(args) -> dict[str, Any]:
     make = model_factory(parts, load, sensors, dt, noise, args.variant, args.tau_s, disp_frame)
     y = _measurements(make(1.0), data)
     live = np.flatnonzero(np.isfinite(y).any(axis=0))
+    if args.variant == "unknown-input":  # its limit first, named (DetectabilityError), before any fit
+        steady_state_gain(make(1.0), live)
     scale = 1.0 if storm is not None else fitted_scale(make, y[:, live], live)
     targets = [s.id for s in sensors] if args.hold_out == "all" else [args.hold_out]
     unknown = [t for t in targets if t not in {s.id for s in sensors}]

@@ -52,7 +52,10 @@ def initial_flat_level(make: Callable[[float], EstimatorModel], y: np.ndarray, k
     """A first guess of the load level from the data: the median over accelerometer channels of measured
     variance / model variance at level 1 (the response variance is linear in the level)."""
     m = make(1.0)
-    P = m.prior_covariance()
+    try:
+        P = m.prior_covariance()
+    except ValueError:  # random-walk loads: no stationary response to compare with
+        return 1.0
     idx = np.asarray(keep, int)
     var_m = np.einsum("ij,jk,ik->i", m.H[idx], P, m.H[idx])
     var_y = np.nanvar(y, axis=0) - m.R[idx]

@@ -35,7 +35,10 @@ from scipy.stats import chi2
 from skewwind_ros.estimation.model import EstimatorModel, check_detectability
 
 __all__ = ["SteadyStateGain", "steady_state_gain", "SteadyStateFilter", "FilterResult", "CovarianceFilter",
-           "fit_load_scale", "nis_band"]
+           "fit_load_scale", "nis_band", "WARN_TAU_S"]
+
+#: Time constant [s] beyond which an unseen (stable) state direction is reported by the detectability test.
+WARN_TAU_S = 60.0
 
 
 @dataclass(frozen=True)
@@ -62,7 +65,8 @@ def steady_state_gain(model: EstimatorModel, keep: Sequence[int] | None = None) 
     Phi, Qd = model.discrete
     idx = np.arange(len(model.channels)) if keep is None else np.asarray(keep, int)
     H, R = model.H[idx], np.diag(model.R[idx])
-    warn = tuple(check_detectability(Phi, H)) if idx.size else ()
+    # a state direction decaying slower than WARN_TAU_S that no sensor sees is worth a warning
+    warn = tuple(check_detectability(Phi, H, warn_rate=-np.expm1(-model.dt / WARN_TAU_S))) if idx.size else ()
     n = Phi.shape[0]
     if idx.size == 0:
         P = model.prior_covariance()
