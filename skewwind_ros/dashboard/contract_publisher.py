@@ -8,7 +8,7 @@
      "accel": {"S1": 0.01},               # predicted accel: +-amplitude alternating on x, y, z [m/s^2]
      "measured_accel": {"S1": 0.02},
      "gnss": {"S1": 0.1},                 # predicted displacement amplitude [m]
-     "flutter": [{"after_s": 0, "level": 0, "margin": 1.2, "U_cr_mps": 55, "U_mean_mps": 25,
+     "flutter": [{"after_s": 0, "level": 0, "margin": 2.2, "U_cr_mps": 55, "U_mean_mps": 25,
                   "direction_from_deg": 217, "message": "ok"}],
      "flutter_hz": 1.0,
      "polar": {"n": 36, "U0": 60, "U1": 20},  # U_cr_3d = U0 + U1 cos(beta_G), U_cr_2d = 1.1 U_cr_3d
@@ -33,6 +33,7 @@ import argparse
 import json
 import math
 import os
+import signal
 import sys
 import time
 
@@ -42,6 +43,7 @@ import numpy as np
 import rclpy
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
+from rclpy.signals import SignalHandlerOptions
 from sensor_msgs.msg import Imu, PointCloud2
 from std_msgs.msg import String
 
@@ -251,16 +253,17 @@ def main(argv: list[str] | None = None) -> int:
     a = ap.parse_args(argv)
     spec = json.loads(a.spec)
 
-    rclpy.init()
+    stop = []  # SIGINT / SIGTERM end the loop (no KeyboardInterrupt traceback from inside rclpy)
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(sig, lambda *_: stop.append(True))
+    rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
     node, done = build_node(spec)
     print("contract_publisher: ready", flush=True)
     ex = SingleThreadedExecutor()
     ex.add_node(node)
     try:
-        while rclpy.ok() and not done():
+        while rclpy.ok() and not done() and not stop:
             ex.spin_once(timeout_sec=0.05)
-    except KeyboardInterrupt:
-        pass
     finally:
         ex.remove_node(node)
         node.destroy_node()

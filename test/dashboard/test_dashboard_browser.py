@@ -20,13 +20,13 @@ SPEC = {
     "wind": {"A1": [3.0, 4.0, 0.0], "A2": [0.0, -8.0, 0.5]}, "turb_mps": 0.5,
     "accel": {"S1": 0.01, "S2": 0.03}, "measured_accel": {"S1": 0.02},
     "polar": {"n": 36, "U0": 60.0, "U1": 20.0},
-    "flutter": [{"after_s": 0, "level": 0, "margin": 1.2, "U_cr_mps": 55.0, "U_mean_mps": 25.0,
+    "flutter": [{"after_s": 0, "level": 0, "margin": 2.2, "U_cr_mps": 55.0, "U_mean_mps": 25.0,
                  "direction_from_deg": 216.87, "message": "ok", "f_cr_hz": 0.31,
                  "critical_damping_ratio": 0.004},
-                {"after_s": 2.0, "level": 1, "margin": 0.3, "U_cr_mps": 55.0, "U_mean_mps": 42.0,
+                {"after_s": 2.0, "level": 1, "margin": 1.31, "U_cr_mps": 55.0, "U_mean_mps": 42.0,
                  "direction_from_deg": 216.87, "message": "margin low", "f_cr_hz": 0.31,
                  "critical_damping_ratio": 0.004},
-                {"after_s": 6.0, "level": 2, "margin": -0.05, "U_cr_mps": 55.0, "U_mean_mps": 57.0,
+                {"after_s": 6.0, "level": 2, "margin": 0.96, "U_cr_mps": 55.0, "U_mean_mps": 57.0,
                  "direction_from_deg": 216.87, "message": "flutter speed exceeded", "f_cr_hz": 0.31,
                  "critical_damping_ratio": -0.001}],
     "flutter_hz": 4.0,
@@ -76,7 +76,7 @@ def test_dashboard_page_shows_the_twin(procs, browser, tmp_path):
     # -- WARN: amber gauge, amber alarm in the strip
     _wait(browser, "return document.getElementById('flutter-gauge').dataset.level === 'warn'")
     assert _bg(browser, "#flutter-gauge") == AMBER
-    assert _text(browser, "#flutter-margin") == "0.30"
+    assert _text(browser, "#flutter-margin") == "1.31"  # U_cr / U_mean = 55 / 42
     assert _text(browser, "#flutter-U-cr") == "55.0"
     _wait(browser, "const w = window.__skewwind.snapshot.wind.A1; return w && w.n >= 40 && "
                    "Object.keys(window.__skewwind.snapshot.rejected).length > 0")

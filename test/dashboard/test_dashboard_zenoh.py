@@ -193,7 +193,7 @@ def test_summaries_are_json_decimated_and_only_resent_on_change(pair):
     for k in range(100):
         st.add_wind("A1", k * 0.05, [6.0 + (0.8 if k % 2 else -0.8), 8.0 * (1 + 0.0), 0.0])
         st.add_response("accelerometer", "predicted", "S1", k * 0.05, [0.01 * (-1) ** k, 0.0, 0.0])
-    st.set_flutter(5.0, 2, "flutter", {"margin": "-0.1", "U_cr_mps": "40", "U_mean_mps": "44"})
+    st.set_flutter(5.0, 2, "flutter", {"margin": "0.909", "U_cr_mps": "40", "U_mean_mps": "44"})
     assert bridge.publish_summaries() == 3
     assert bridge.publish_summaries() == 0  # nothing changed: nothing re-sent
     assert wait_for(lambda: len(got) == 3)
