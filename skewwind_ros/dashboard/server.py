@@ -8,6 +8,9 @@ Standard library only (``http.server``). Routes (GET/HEAD only; anything else is
 * ``/state.json``: the same snapshot once (for scripts and the polling baseline of the benchmark);
 * ``/bridge.json``: the plan view (girder line and sensor positions in east/north metres), fetched by the page
   when ``bridge.plan_version`` changes;
+* ``/history.json?span_s=S&points=N&t1=T&sensor=KIND/ID``: the charts' time histories
+  (:meth:`~skewwind_ros.dashboard.state.DashboardState.history`; every parameter optional, a bad one is
+  ``400`` naming it);
 * ``/healthz``: ``ok``.
 
 Pushing: one :class:`Broadcaster` thread waits for :meth:`Broadcaster.notify`, encodes the snapshot ONCE and
@@ -38,6 +41,7 @@ import sys
 import threading
 import time
 from typing import Any
+from urllib.parse import parse_qs
 
 from skewwind_ros.dashboard.state import DashboardState
 
@@ -47,6 +51,8 @@ STATIC_FILES = {
     "dashboard.js": "text/javascript; charset=utf-8",
     "dashboard.css": "text/css; charset=utf-8",
 }
+#: query parameters of ``/history.json`` and their conversions
+HISTORY_PARAMS = {"span_s": float, "points": int, "t1": float, "sensor": str}
 #: errors of a client that went away (closed tab, reset): expected, logged as one debug line
 _GONE = (BrokenPipeError, ConnectionResetError, ConnectionAbortedError, TimeoutError)
 _log = logging.getLogger(__name__)
@@ -253,11 +259,38 @@ class _Handler(BaseHTTPRequestHandler):
         if path == "/bridge.json":
             plan = self.server.broadcaster.state.plan()
             return self._send(200, "application/json", json.dumps(plan, allow_nan=False).encode())
+        if path == "/history.json":
+            return self._history()
         if path == "/events":
             return self._events()
         return self._refuse(HTTPStatus.NOT_FOUND, "not found")
 
     do_HEAD = do_GET  # noqa: N815
+
+    def _history(self) -> None:
+        history = getattr(self.server.broadcaster.state, "history", None)
+        if history is None:  # zenoh "state" mode serves the bridge's snapshots, which carry no history
+            return self._refuse(HTTPStatus.NOT_FOUND, "no history from this source")
+        try:
+            q = parse_qs(self.path.partition("?")[2], keep_blank_values=True, max_num_fields=8)
+        except ValueError as exc:
+            return self._refuse(HTTPStatus.BAD_REQUEST, f"bad history request: {exc}")
+        unknown = sorted(set(q) - set(HISTORY_PARAMS))
+        if unknown:
+            return self._refuse(HTTPStatus.BAD_REQUEST, f"unknown history parameter(s) {unknown}; "
+                                f"expected {list(HISTORY_PARAMS)}")
+        kw: dict[str, Any] = {}
+        try:
+            for name, conv in HISTORY_PARAMS.items():
+                if name in q:
+                    try:
+                        kw[name] = conv(q[name][-1])
+                    except ValueError:
+                        raise ValueError(f"{name}={q[name][-1]!r} is not a {conv.__name__}") from None
+            hist = history(**kw)
+        except (ValueError, TypeError, OverflowError) as exc:
+            return self._refuse(HTTPStatus.BAD_REQUEST, f"bad history request: {exc}")
+        return self._send(200, "application/json", json.dumps(hist, allow_nan=False).encode())
 
     def _not_allowed(self) -> None:
         self.send_response(HTTPStatus.METHOD_NOT_ALLOWED)

@@ -36,6 +36,7 @@ import numpy as np
 
 from skewwind_ros.contract import BATCH_TOPIC, FLUTTER_STATUS_NAME, SENSORS_TOPIC
 from skewwind_ros.dashboard.description import check_id, finite_vec3, parse_description
+from skewwind_ros.dashboard.history import Series
 from skewwind_ros.dashboard.stats import (
     CALM_SPEED_MPS,
     WindowStats,
@@ -53,6 +54,10 @@ FLUTTER_FLOATS = ("margin", "U_cr_mps", "U_mean_mps", "direction_from_deg", "cri
                   "f_cr_hz")
 #: Flutter values that cannot be negative, so -1.0 is docs/topics.md's "unknown" marker (shown as "-").
 UNKNOWN_IS_MINUS_ONE = frozenset({"U_cr_mps", "U_mean_mps", "direction_from_deg", "f_cr_hz"})
+#: Flutter status values kept as time histories (:meth:`DashboardState.history`).
+HISTORY_FLUTTER = ("margin", "U_cr_mps", "U_mean_mps")
+#: Longest chart span a history query may ask for [s] (the coarsest tier keeps 24 h).
+MAX_HISTORY_SPAN_S = 7 * 86400.0
 #: Largest polar accepted [directions].
 MAX_POLAR_POINTS = 3600
 
@@ -88,13 +93,15 @@ class DashboardState:
         A stream with no sample for this long (receive time) is flagged stale.
     clock : callable
         Monotonic clock [s] (injectable for tests).
+    history : bool
+        Keep the bounded time histories of the charts (:meth:`history`; :mod:`.history`).
     """
 
     STREAM_KINDS = ("accelerometer", "gnss")
     SOURCES = ("predicted", "measured")
 
     def __init__(self, window_s: float = 600.0, max_alarms: int = 20, max_streams: int = 256,
-                 stale_after_s: float = 5.0, clock=time.monotonic):
+                 stale_after_s: float = 5.0, clock=time.monotonic, history: bool = True):
         if not (window_s > 0 and math.isfinite(window_s)):
             raise ValueError(f"window_s must be positive and finite, got {window_s}")
         if max_alarms < 1 or max_streams < 1 or not stale_after_s > 0:
@@ -122,6 +129,8 @@ class DashboardState:
         self._plan_version = 0
         self._description_full: dict[str, Any] | None = None
         self._origin: dict[Any, str] = {}
+        self._keep_history = bool(history)
+        self._hist: dict[str, Series] = {}
 
     # ------------------------------------------------------------------ inputs
     def _touch(self, key: str, t: float) -> None:
@@ -165,6 +174,7 @@ class DashboardState:
                 return
             ws = self._stream(self._wind, sensor_id, f"anemometer {sensor_id}")
             self._add(ws, t, x, y, z)
+            self._hist_add(f"wind/{sensor_id}", t, (math.hypot(x, y), x, y))
             self._touch(f"anemometer/{sensor_id}", t)
 
     def _table_layout(self, what: str) -> tuple[float, list[str], dict[str, dict]]:
@@ -247,7 +257,17 @@ class DashboardState:
                 return
             ws = self._stream(self._resp, key, f"{source} {kind} {sensor_id}")
             self._add(ws, t, x, y, z)
+            self._hist_add(f"{kind}/{sensor_id}/{source}", t, (x, y, z))
             self._touch(f"{source}/{kind}/{sensor_id}", t)
+
+    def _hist_add(self, key: str, t: float, values: tuple[float, ...]) -> None:
+        """One sample into the chart history ``key`` (streams are capped by :meth:`_stream` already)."""
+        if not self._keep_history:
+            return
+        h = self._hist.get(key)
+        if h is None:
+            h = self._hist[key] = Series(len(values))
+        h.add(t, values)
 
     @staticmethod
     def _add(ws: WindowStats, t: float, x: float, y: float, z: float) -> None:
@@ -283,6 +303,8 @@ class DashboardState:
             prev = self._flutter["level"] if self._flutter else None
             self._flutter = {"t": t, "level": level, "level_name": LEVEL_NAMES[level],
                              "message": str(message)[:500], **parsed}
+            self._hist_add("flutter", t, tuple(math.nan if parsed[k] is None else parsed[k]
+                                               for k in HISTORY_FLUTTER))
             if prev != level and (prev is not None or level > 0):
                 self._alarm(t, FLUTTER_STATUS_NAME, level, str(message)[:200])
             self._touch("flutter/status", t)
@@ -396,6 +418,55 @@ class DashboardState:
             out["U_cr_3d_at_current_mps"] = jsonable(polar_at(dirs, p["U_cr_3d"], direction))
         return out
 
+    def history(self, span_s: float = 600.0, t1: float | None = None, points: int = 600,
+                sensor: str | None = None) -> dict[str, Any]:
+        """Time histories for the charts over ``[t1 - span_s, t1]`` (default ``t1``: the newest stamp) [s].
+
+        At most ``points`` bins per series (:meth:`.history.Series.query`: mean, min and max per bin). Returns
+        ``wind`` per anemometer (``speed_mps`` mean/min/max of the horizontal speed, ``direction_from_deg``
+        of each bin's mean vector, None when calm), ``response`` for ``sensor`` (``"<kind>/<id>"``) with
+        ``predicted`` and ``measured`` (per axis: the sensor's axes for an accelerometer, ``bridge`` for a
+        GNSS sensor), ``flutter`` (``margin``, ``U_cr_mps``, ``U_mean_mps``) and ``sensors``, the ids with a
+        response history. Raises ValueError on a bad range, point count or sensor name.
+        """
+        span_s, points = float(span_s), int(points)
+        if not 0 < span_s <= MAX_HISTORY_SPAN_S:
+            raise ValueError(f"span_s must be in (0, {MAX_HISTORY_SPAN_S:g}] s, got {span_s}")
+        if not 10 <= points <= 2000:
+            raise ValueError(f"points must be in 10..2000, got {points}")
+        if sensor is not None:
+            kind, _, sid = str(sensor).partition("/")
+            if kind not in self.STREAM_KINDS:
+                raise ValueError(f"sensor must be <kind>/<id> with kind in {self.STREAM_KINDS}, "
+                                 f"got {sensor!r}")
+            check_id(sid, "sensor id")
+        with self._lock:
+            if t1 is None:
+                t1 = self._latest_stamp if self._latest_stamp is not None else 0.0
+            t1 = _finite_time(t1, "history t1")
+            t0 = t1 - span_s
+            wind = {}
+            for key, h in sorted(self._hist.items()):
+                if key.startswith("wind/"):
+                    wind[key[5:]] = _wind_history(h.query(t0, t1, points))
+            sensors = sorted({k.rsplit("/", 1)[0] for k in self._hist
+                              if k.split("/", 1)[0] in self.STREAM_KINDS})
+            resp = None
+            if sensor is not None:
+                resp = {"sensor": sensor, "unit": "m" if sensor.startswith("gnss/") else "m/s^2"}
+                for source in self.SOURCES:
+                    h = self._hist.get(f"{sensor}/{source}")
+                    resp[source] = None if h is None else h.query(t0, t1, points)
+            fl = self._hist.get("flutter")
+            flutter = None
+            if fl is not None:
+                q = fl.query(t0, t1, points)
+                flutter = {"t": q["t"], "resolution_s": q["resolution_s"],
+                           **{name: {"mean": q["mean"][c], "min": q["min"][c], "max": q["max"][c]}
+                              for c, name in enumerate(HISTORY_FLUTTER)}}
+            return {"t0": t0, "t1": t1, "span_s": span_s, "latest_stamp": self._latest_stamp, "wind": wind,
+                    "sensors": sensors, "response": resp, "flutter": flutter}
+
     def snapshot(self) -> dict[str, Any]:
         """JSON-ready dict of everything the page shows (floats: see :func:`jsonable`)."""
         with self._lock:
@@ -442,6 +513,18 @@ class DashboardState:
                 "rejected": {k: {"count": v, "last": self._last_reject[k]}
                              for k, v in sorted(self._rejected.items())},
             }
+
+
+def _wind_history(q: dict[str, Any]) -> dict[str, Any]:
+    """An anemometer's history query (channels speed, v_E, v_N) as speed mean/min/max and the direction FROM
+    of each bin's mean vector [deg] (None when the mean horizontal speed is below CALM_SPEED_MPS)."""
+    d = []
+    for e, n in zip(q["mean"][1], q["mean"][2]):
+        ok = e is not None and n is not None and math.hypot(e, n) >= CALM_SPEED_MPS
+        d.append(direction_from_deg(e, n) if ok else None)
+    return {"t": q["t"], "resolution_s": q["resolution_s"], "n": q["n"],
+            "speed_mps": {"mean": q["mean"][0], "min": q["min"][0], "max": q["max"][0]},
+            "direction_from_deg": d}
 
 
 def polar_at(directions_deg: np.ndarray, U_cr: np.ndarray, direction_deg: float) -> float:
