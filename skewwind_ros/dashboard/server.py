@@ -49,6 +49,7 @@ from skewwind_ros.dashboard.state import DashboardState
 STATIC_FILES = {
     "index.html": "text/html; charset=utf-8",
     "dashboard.js": "text/javascript; charset=utf-8",
+    "charts.js": "text/javascript; charset=utf-8",
     "dashboard.css": "text/css; charset=utf-8",
 }
 #: query parameters of ``/history.json`` and their conversions
