@@ -3,6 +3,8 @@
 # periods, hop a sixth; on the default bridge, first period ~100 s: 30 min windows every 5 min).
 modal_tracker:
   ros__parameters:
+    input: "measured"           # measured: /skewwind/accelerometer/<id> Imu topics (sensor axes); predicted:
+                                # the structure node's /skewwind/predicted/sensors table (Gs axes, batched)
     sensors: ""                 # accelerometer ids, comma-separated ('' = the twin bridge's accelerometers)
     axes: "xyz"                 # sensor axes tracked (letters of xyz)
     sample_rate_hz: 0.0         # [Hz] rate of the accelerometer topics (0 = the twin config's sample_rate_hz)

@@ -311,6 +311,7 @@ class ModalTracker:
         self.empty_windows = 0
         self.trackset = TrackSet(self.cfg)
         self._wind: list[np.ndarray] = []
+        self._t_wind: float | None = None  # latest anemometer sample time [s] (None: no wind stream)
 
     # ------------------------------------------------------------------------------------------ buffering
     def _k(self, t: np.ndarray) -> np.ndarray:
@@ -371,8 +372,10 @@ class ModalTracker:
 
     def _close(self, upto: int | None) -> list[WindowData]:
         """Close every window the stream has passed; ``upto``: a sample index that must fit afterwards."""
-        out = []
-        while self.k_latest - self.k0 >= self.nw + self.nlate or \
+        out: list[WindowData] = []
+        if self.k0 is None:
+            return out
+        while (self.k_latest - self.k0 >= self.nw + self.nlate and self._wind_passed()) or \
                 (upto is not None and upto - self.k0 >= self.L):
             if upto is not None and upto - self.k0 >= self.L + self.nw + self.nh and \
                     not np.isfinite(self.buf).any():  # a long jump over an empty buffer: skip ahead
@@ -387,6 +390,14 @@ class ModalTracker:
             self.buf[-self.nh:] = np.nan
             self.k0 += self.nh
         return out
+
+    def _wind_passed(self) -> bool:
+        """The wind stream (when there is one) has a sample at or after the end of the window being filled:
+        its samples within the window are all in (anemometers on their own topics may lag the accelerations).
+        A wind stream lagging by more than a hop does not hold the window longer (the buffer is full)."""
+        if self._t_wind is None:
+            return True
+        return self._t_wind >= self.t_origin + (self.k0 + self.nw - 1) / self.fs
 
     def _window(self) -> WindowData | None:
         y = self.buf[:self.nw].copy()
@@ -404,14 +415,18 @@ class ModalTracker:
             self._wind = [W[W[:, 0] >= t0 + self.nh / self.fs]]
         return WindowData(idx, t0, t1, y, wind)
 
-    def push_wind(self, t_s: Sequence[float], v_enu: np.ndarray) -> None:
+    def push_wind(self, t_s: Sequence[float], v_enu: np.ndarray) -> list[WindowData]:
         """Add anemometer samples: times [s] (n,), wind velocity vectors (n, 3) East/North/Up [m/s] (the
-        direction the air moves to); non-finite samples are left out."""
+        direction the air moves to); non-finite samples are left out. Once a wind stream has begun, a window
+        closes only when it has passed the window's end too (at most a hop later: :meth:`_wind_passed`), so
+        returns the windows these samples let close (oldest first)."""
         t = np.asarray(t_s, float).ravel()
         v = np.asarray(v_enu, float).reshape(len(t), 3)
         ok = np.isfinite(t) & np.all(np.isfinite(v), axis=1)
         if ok.any():
             self._wind.append(np.column_stack([t[ok], v[ok]]))
+            self._t_wind = max(self._t_wind or -math.inf, float(t[ok].max()))
+        return self._close(upto=None)
 
     # ------------------------------------------------------------------------------------------- analysis
     def analyse(self, w: WindowData) -> WindowResult:

@@ -1,10 +1,14 @@
 """modal_tracker node: rolling-window operational modal analysis of live or replayed accelerations.
 
 A thin adapter over :class:`skewwind_ros.identification.tracker.ModalTracker` (docs/identification.md
-"Tracking"). Subscribes the per-sensor measured accelerometer topics ``/skewwind/accelerometer/<id>``
-(sensor_msgs/Imu, e.g. those ``skewwind import`` writes; the sensors: parameter ``sensors`` or the twin
-bridge's accelerometers) and the anemometer topics ``/skewwind/anemometer/<id>`` of the twin bridge (for the
-windows' wind tag). Publishes per closed window (stream time):
+"Tracking"). Input (parameter ``input``): ``measured`` (default), the per-sensor accelerometer topics
+``/skewwind/accelerometer/<id>`` (sensor_msgs/Imu in the sensors' axes, e.g. those ``skewwind import``
+writes; the sensors: parameter ``sensors`` or the twin bridge's accelerometers); or ``predicted``, the
+structure node's batched table ``/skewwind/predicted/sensors`` (PointCloud2, Gs axes, one message per step
+or lockstep block: a callback carries every sensor's samples). The anemometer topics
+``/skewwind/anemometer/<id>`` of the twin bridge give the windows' wind tag. Publishes per closed window
+(stream time):
+Publishes per closed window (stream time):
 
 * ``/skewwind/modal/modes`` (std_msgs/String, JSON): the window's modes (f, zeta, uncertainties, shape), each
   with its pairing with the model's modes (MAC, frequency error) and its track id, the window's mean wind;
@@ -16,8 +20,12 @@ windows' wind tag). Publishes per closed window (stream time):
 and on /diagnostics the items ``input`` (bad samples dropped and named), ``window`` (the last window's
 outcome; its diagnostics), ``drift`` and ``worker`` (a window skipped because the OMA fell behind).
 
-Samples are buffered by the executor's callbacks and handed to the tracker every ``flush_period_s``; the OMA
-of a closed window runs in a worker thread (never in a callback), its result is published from a timer.
+Ingestion costs no Python code per message: an Imu subscription is serialized (``raw=True``) and its
+callback is the list's own ``append``; every ``flush_period_s`` the buffered messages are read at once from
+their CDR bytes (:func:`imu_rows`, one :func:`numpy.frombuffer` per message length), their stamps checked
+(:func:`guard_batch`, vectorised :class:`~skewwind_ros.nodes.stamps.StampGuard`) and pushed into the tracker's
+preallocated window buffer; the ``stream`` item counts the samples taken in. The OMA of a closed window runs
+in a worker thread (never in a callback), its result is published from the timer.
 """
 
 from __future__ import annotations
@@ -29,19 +37,22 @@ import threading
 import traceback
 
 import numpy as np
+from rclpy.serialization import deserialize_message
 
 from skewwind_ros import msgs
 from skewwind_ros.contract import (
     MODAL_DRIFT_TOPIC,
     MODAL_MODES_TOPIC,
     MODAL_TRACKS_TOPIC,
+    SENSORS_TOPIC,
     sensor_topic,
 )
+from skewwind_ros.dashboard.cdr import VECTOR_OFFSET
 from skewwind_ros.identification.tracker import ModalTracker, ReferenceModes, TrackerConfig
-from skewwind_ros.msgs import DiagnosticArray, Imu, String, Vector3Stamped, qos
+from skewwind_ros.msgs import DiagnosticArray, Imu, PointCloud2, String, Vector3Stamped, qos
 from skewwind_ros.nodes.parameters import param
 from skewwind_ros.nodes.runtime import run_nodes
-from skewwind_ros.nodes.stamps import StampGuard
+from skewwind_ros.nodes.stamps import StampGuard, read_table
 from skewwind_ros.nodes.twin_node import TwinNode
 from skewwind_ros.structure.sensors import SensorSet
 from skewwind_ros.twin import build_layout
@@ -50,6 +61,83 @@ from skewwind_ros.twin.structure_stage import modal_of
 _AXES = "xyz"
 #: windows waiting for the worker beyond which the oldest is skipped (and named)
 MAX_PENDING = 3
+
+
+# ------------------------------------------------------------------------ batched Imu ingestion (CDR)
+#: Imu CDR after the body's aligned start (dashboard/cdr.py): linear_acceleration (3 f64), then its
+#: covariance (9 f64), the message's last field
+_ACC_OFF = VECTOR_OFFSET["sensor_msgs/msg/Imu"]
+_IMU_TAIL = _ACC_OFF + 8 * (3 + 9)
+
+
+def imu_rows(datas: list[bytes]) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Stamps and linear accelerations of many serialized ``sensor_msgs/Imu`` at once (no message objects).
+
+    Parameters
+    ----------
+    datas : list of bytes
+        CDR of each message (rclpy ``raw=True``), in arrival order.
+
+    Returns
+    -------
+    t_ns : (m,) int64
+        Header stamps [ns].
+    acc : (m, 3) float
+        ``linear_acceleration`` [m/s^2].
+    cov : (m, 3) float
+        The diagonal of ``linear_acceleration_covariance`` (< 0: the axis is not measured).
+    bad : (k,) int
+        Indices of messages this reader cannot read in place (another encapsulation, an inconsistent
+        length or frame id, a nanosecond field >= 1e9): their rows are zeros, the caller deserializes them.
+
+    Messages of one length are read in one :func:`numpy.frombuffer` (layout:
+    :mod:`skewwind_ros.dashboard.cdr`; a topic's frame id, hence its length, is normally constant).
+    """
+    m = len(datas)
+    t_ns = np.zeros(m, np.int64)
+    acc = np.zeros((m, 3))
+    cov = np.zeros((m, 3))
+    lens = np.fromiter(map(len, datas), np.int64, m)
+    bad: list[np.ndarray] = []
+    for L in np.unique(lens):
+        idx = np.flatnonzero(lens == L)
+        body = int(L) - 4 - _IMU_TAIL  # aligned start of the first float64 field, after the 4-byte header
+        if body < 16 or body % 8:
+            bad.append(idx)
+            continue
+        A = np.frombuffer(b"".join([datas[k] for k in idx]), np.uint8).reshape(len(idx), int(L))
+        n = A[:, 12:16].copy().view("<u4")[:, 0].astype(np.int64)
+        nsec = A[:, 8:12].copy().view("<u4")[:, 0].astype(np.int64)
+        ok = (A[:, 0] == 0) & (A[:, 1] == 1) & (n >= 1) & (((12 + n + 7) & ~7) == body) \
+            & (nsec < 1_000_000_000)
+        ok[ok] = A[np.flatnonzero(ok), 15 + n[ok]] == 0  # the frame id's NUL
+        bad.append(idx[~ok])
+        g, A = idx[ok], A[ok]
+        if not len(g):
+            continue
+        t_ns[g] = A[:, 4:8].copy().view("<i4")[:, 0].astype(np.int64) * 1_000_000_000 + nsec[ok]
+        p = 4 + body + _ACC_OFF
+        acc[g] = A[:, p:p + 24].copy().view("<f8")
+        cov[g] = A[:, p + 24:p + 96].copy().view("<f8")[:, [0, 4, 8]]
+    return t_ns, acc, cov, np.concatenate(bad) if bad else np.zeros(0, int)
+
+
+def guard_batch(guard: StampGuard, t_ns: np.ndarray, health, item: str, now_ns: int | None) -> np.ndarray:
+    """:meth:`StampGuard.accept` of every stamp of ``t_ns`` (arrival order): the accepted ones' mask.
+
+    Vectorised when the stamps rise and none leads the later of the node clock and its predecessor by more
+    than the guard's tolerance (a stream in order); otherwise stamp by stamp (each problem named)."""
+    if len(t_ns) == 0:
+        return np.zeros(0, bool)
+    last = guard.last
+    prev = np.concatenate([[last if last is not None else t_ns[0] - 1], t_ns[:-1]])
+    ref = np.maximum(prev, now_ns or 0)
+    if last is None:
+        ref[0] = now_ns or 0
+    if np.all(t_ns > prev) and not np.any((ref > 0) & (t_ns - ref > guard.future_ns)):
+        guard.last, guard.restarted = int(t_ns[-1]), False
+        return np.ones(len(t_ns), bool)
+    return np.array([guard.accept(int(t), health, item, now_ns) for t in t_ns], bool)
 
 
 class ModalTrackerNode(TwinNode):
@@ -69,12 +157,23 @@ class ModalTrackerNode(TwinNode):
         layout = build_layout(self.cfg)
         sensors = [s.strip() for s in p["sensors"].split(",") if s.strip()] or \
             [s.id for s in layout.sensors if s.kind == "accelerometer"]
+        self.input = p["input"]
+        rows = {s.id: k for k, s in enumerate(layout.sensors) if s.kind == "accelerometer"}
+        if self.input == "predicted" and any(s not in rows for s in sensors):
+            raise ValueError(f"{name}: input 'predicted': sensor(s) {[s for s in sensors if s not in rows]} "
+                             f"are not accelerometers of the twin bridge ({sorted(rows)})")
+        #: predicted input: the sensors' items in the table, the table's width, its row step [ns]
+        self._table_items = np.array([rows.get(s, -1) for s in sensors])
+        self._table_width, self._table_dt_ns = len(layout.sensors), self.cfg.dt_ns
         axes = p["axes"]
         if not axes or any(a not in _AXES for a in axes) or len(set(axes)) != len(axes):
             raise ValueError(f"{name}: parameter 'axes': {axes!r} must be distinct letters of 'xyz'")
         self.sensors, self.axes = sensors, [_AXES.index(a) for a in axes]
         channels = [f"{s}/{a}" for s in sensors for a in axes]
         fs = p["sample_rate_hz"] or 1.0 / self.cfg.dt
+        if self.input == "predicted" and abs(fs * self.cfg.dt - 1.0) > 1e-9:
+            raise ValueError(f"{name}: input 'predicted': the table's rows are the twin's steps "
+                             f"({1.0 / self.cfg.dt:g} Hz); sample_rate_hz {fs:g} differs")
         modal = None
         if p["pair_with_model"] or not (p["window_s"] and p["f_min_hz"] and p["f_max_hz"]):
 
@@ -91,7 +190,8 @@ class ModalTrackerNode(TwinNode):
         kw_cfg["f_min_hz"] = p["f_min_hz"] or 0.5 * f1
         kw_cfg["f_max_hz"] = p["f_max_hz"] or min(0.4 * fs, 1.2 * float(modal.freqs_hz[-1]))
         self.tcfg = TrackerConfig(**kw_cfg)
-        ref = self._reference(modal, layout, sensors, axes) if p["pair_with_model"] else None
+        ref = self._reference(modal, layout, sensors, axes, self.input == "predicted") \
+            if p["pair_with_model"] else None
         self.tracker = ModalTracker(channels, fs, self.tcfg, ref)
         self.get_logger().info(f"tracking {len(channels)} channels at {fs:g} Hz: windows of "
                                f"{self.tcfg.window_s:g} s every {self.tcfg.hop_s:g} s, band "
@@ -102,21 +202,38 @@ class ModalTrackerNode(TwinNode):
         self.pub_modes = self.create_publisher(String, MODAL_MODES_TOPIC, s)
         self.pub_tracks = self.create_publisher(String, MODAL_TRACKS_TOPIC, s)
         self.pub_drift = self.create_publisher(DiagnosticArray, MODAL_DRIFT_TOPIC, s)
-        self._lock = threading.Lock()
-        self._acc: list[tuple[float, int, np.ndarray]] = []
         self._wind: list[tuple[float, np.ndarray]] = []
         self.a_max = self.gate_limits("acceleration_mps2").acceleration_mps2
         sq = qos.sensor(self.mode)
         self.subs = []
+        # per sensor: serialized messages (the executor's callback is the list's own append: no Python
+        # frame, no message object per sample) and, in the composed mode's in-process hand-off, messages
+        self._raw: list[list[bytes]] = [[] for _ in sensors]
+        self._objs: list[list[Imu]] = [[] for _ in sensors]
+        self._stamp_guards = []
+        self._tables: list[PointCloud2] = []
+        self._table_guard = StampGuard(SENSORS_TOPIC, self.future_tolerance_s)
+        if self.input == "predicted":  # one message carries every sensor's samples of a step or block
+            self.subs.append(self.stream_subscription(PointCloud2, SENSORS_TOPIC, self._tables.append,
+                                                      qos.stream(self.mode), item="input"))
         for j, sid in enumerate(sensors):
             topic = sensor_topic("accelerometer", sid)
-            guard = StampGuard(topic, self.future_tolerance_s)
-            self.subs.append(self.stream_subscription(Imu, topic, self._imu_cb(j, guard), sq, item="input"))
+            self._stamp_guards.append(StampGuard(topic, self.future_tolerance_s))
+            if self.input == "predicted":
+                continue
+            if self._intra is not None and self._intra.handles(topic):
+                self.subs.append(self.stream_subscription(Imu, topic, self._objs[j].append, sq, item="input"))
+            else:
+                self.subs.append(self.create_subscription(Imu, topic, self._raw[j].append, sq, raw=True))
         for a in layout.anemometers:
             topic = sensor_topic("anemometer", a.id)
             guard = StampGuard(topic, self.future_tolerance_s)
             self.subs.append(self.stream_subscription(Vector3Stamped, topic, self._wind_cb(guard), sq,
                                                       item="input"))
+        #: samples (messages) accepted per sensor, and messages the in-place reader had to deserialize
+        self.received = np.zeros(len(sensors), np.int64)
+        self.deserialized = 0
+        self.windows_published = 0
         self._late_reported = 0
         self._todo: queue.Queue = queue.Queue()
         self._done: queue.Queue = queue.Queue()
@@ -126,8 +243,9 @@ class ModalTrackerNode(TwinNode):
         self._timer = self.create_timer(p["flush_period_s"], self._flush, clock=self._steady)
 
     # ------------------------------------------------------------------------------------------- model
-    def _reference(self, modal, layout, sensors, axes) -> ReferenceModes | None:
-        """The model's modes at the channels (each sensor's own axes; dry frequencies of the twin bridge)."""
+    def _reference(self, modal, layout, sensors, axes, in_gs: bool) -> ReferenceModes | None:
+        """The model's modes at the channels (each sensor's own axes, or Gs for the predicted table; dry
+        frequencies of the twin bridge)."""
 
         ids = set(sensors)
         sens = [s for s in layout.bridge.sensors if s.id in ids]
@@ -135,7 +253,8 @@ class ModalTrackerNode(TwinNode):
             self.health.fault("model", "no sensor of the twin bridge among the tracked sensors: modes are "
                               "not paired with the model")
             return None
-        S = SensorSet(modal, sens).S  # (n_s, 3, nm) per unit q in each sensor's axes
+        ss = SensorSet(modal, sens)
+        S = ss.S_Gs if in_gs else ss.S  # (n_s, 3, nm) per unit q in Gs / in each sensor's axes
         ax = [_AXES.index(a) for a in axes]
         phi = S[:, ax, :].reshape(len(sens) * len(ax), -1)
         chans = [f"{s.id}/{a}" for s in sens for a in axes]
@@ -145,51 +264,112 @@ class ModalTrackerNode(TwinNode):
                               labels)
 
     # --------------------------------------------------------------------------------------- callbacks
-    def _imu_cb(self, j: int, guard: StampGuard):
-        def cb(m: Imu) -> None:
-            t_ns = msgs.ns_from_stamp(m.header.stamp)
-            if not guard.accept(t_ns, self.health, "input", self.clock_ns()):
-                return
-            a = msgs.accel_from_imu(m)[self.axes]
-            cov = np.asarray(m.linear_acceleration_covariance)[[4 * k for k in self.axes]]
-            a = np.where(cov < 0, np.nan, a)  # an axis the sensor does not measure
-            if not np.all(np.isfinite(a)) and np.all(cov >= 0):
-                self.health.drop("input", guard.topic, t_ns, "non-finite acceleration (kept as a gap)", "nan")
-            elif np.any(np.abs(a) > self.a_max):
-                self.health.drop("input", guard.topic, t_ns, f"|acceleration| beyond the gate {self.a_max:g} "
-                                 "m/s^2 (kept as a gap)", "range")
-                a = np.where(np.abs(a) > self.a_max, np.nan, a)
-            with self._lock:
-                self._acc.append((t_ns * 1e-9, j, a))
-        return cb
+    def _take(self, j: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Sensor ``j``'s messages since the last flush: (t_ns, acc (m, 3), cov diagonal (m, 3))."""
+        raw, objs = self._raw[j], self._objs[j]
+        datas, objs_now = raw[:], objs[:]
+        del raw[:len(datas)], objs[:len(objs_now)]  # callbacks run in this thread: nothing lost between
+        t_ns, acc, cov, bad = imu_rows(datas)
+        if len(bad):
+            self.deserialized += len(bad)
+            for k in bad:
+                try:
+                    objs_now.append(deserialize_message(datas[k], Imu))
+                except Exception as exc:  # noqa: BLE001 - bytes no reader can read: dropped, named
+                    self.health.drop("input", self._stamp_guards[j].topic, None, f"unreadable Imu message "
+                                     f"({type(exc).__name__}: {exc})", "layout")
+            keep = np.ones(len(datas), bool)
+            keep[bad] = False
+            t_ns, acc, cov = t_ns[keep], acc[keep], cov[keep]
+        if objs_now:
+            t_ns = np.concatenate([t_ns, [msgs.ns_from_stamp(m.header.stamp) for m in objs_now]])
+            acc = np.vstack([acc, [msgs.accel_from_imu(m) for m in objs_now]])
+            cov = np.vstack([cov, [np.asarray(m.linear_acceleration_covariance)[[0, 4, 8]]
+                                   for m in objs_now]])
+        return t_ns, acc, cov
+
+    def _take_tables(self, now: int | None) -> tuple[np.ndarray, np.ndarray]:
+        """The predicted sensor tables since the last flush (layout checked, stamps guarded, each problem
+        named): row times [ns] (m,) and the tracked sensors' accelerations (m, n_sensors, 3) in Gs."""
+        msgs_now, self._tables[:] = self._tables[:], []
+        t_all, a_all = [], []
+        for m in msgs_now:
+            tab = read_table(m, SENSORS_TOPIC, self._table_width, self.health, "input")
+            t0 = msgs.ns_from_stamp(m.header.stamp)
+            if tab is None or not self._table_guard.accept(t0, self.health, "input", now):
+                continue
+            t_all.append(t0 + self._table_dt_ns * np.arange(tab.shape[0], dtype=np.int64))
+            a_all.append(tab[:, self._table_items, :3])
+        if not t_all:
+            return np.zeros(0, np.int64), np.zeros((0, len(self.sensors), 3))
+        return np.concatenate(t_all), np.concatenate(a_all)
+
+    def samples_in(self) -> int:
+        """Samples accepted so far plus those received and not yet handed to the tracker."""
+        waiting = sum(map(len, self._raw)) + sum(map(len, self._objs))
+        rows = sum(int(m.height) for m in self._tables) * len(self.sensors)
+        return int(self.received.sum()) + waiting + rows
+
+    def _ingest(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Every sensor's new samples, checked (stamps, finiteness, the gate: each problem named): sample
+        times [s], sensor indices, values on the tracked axes (NaN = a gap)."""
+        now = self.clock_ns()
+        ts, js, vs = [], [], []
+        tables = self._take_tables(now) if self.input == "predicted" else None
+        for j in range(len(self.sensors)):
+            g = self._stamp_guards[j]
+            if tables is not None:
+                t_ns, acc = tables[0], tables[1][:, j]
+                cov = np.zeros_like(acc)
+            else:
+                t_ns, acc, cov = self._take(j)
+                ok = guard_batch(g, t_ns, self.health, "input", now)
+                t_ns, acc, cov = t_ns[ok], acc[ok], cov[ok]
+            if not len(t_ns):
+                continue
+            a, c = acc[:, self.axes], cov[:, self.axes]
+            a = np.where(c < 0, np.nan, a)  # an axis the sensor does not measure
+            nan = ~np.all(np.isfinite(a), axis=1) & np.all(c >= 0, axis=1)
+            for k in np.flatnonzero(nan):
+                self.health.drop("input", g.topic, int(t_ns[k]), "non-finite acceleration (kept as a gap)",
+                                 "nan")
+            big = np.abs(np.where(np.isfinite(a), a, 0.0)) > self.a_max
+            for k in np.flatnonzero(big.any(axis=1) & ~nan):
+                self.health.drop("input", g.topic, int(t_ns[k]), f"|acceleration| beyond the gate "
+                                 f"{self.a_max:g} m/s^2 (kept as a gap)", "range")
+            a = np.where(big, np.nan, a)
+            self.received[j] += len(t_ns)
+            ts.append(t_ns * 1e-9)
+            js.append(np.full(len(t_ns), j))
+            vs.append(a)
+        if not ts:
+            return np.zeros(0), np.zeros(0, int), np.zeros((0, len(self.axes)))
+        return np.concatenate(ts), np.concatenate(js), np.vstack(vs)
 
     def _wind_cb(self, guard: StampGuard):
         def cb(m: Vector3Stamped) -> None:
             t_ns = msgs.ns_from_stamp(m.header.stamp)
             if guard.accept(t_ns, self.health, "input", self.clock_ns()):
-                with self._lock:
-                    self._wind.append((t_ns * 1e-9, msgs.vector3_from_msg(m)))
+                self._wind.append((t_ns * 1e-9, msgs.vector3_from_msg(m)))
         return cb
 
     # ---------------------------------------------------------------------------------- buffer + worker
     def _flush(self) -> None:
-        with self._lock:
-            acc, self._acc = self._acc, []
-            wind, self._wind = self._wind, []
+        wind, self._wind = self._wind, []
+        closed = []
         if wind:
-            self.tracker.push_wind([w[0] for w in wind], np.array([w[1] for w in wind]))
-        if acc:
-            na = len(self.axes)
-            t = np.array([a[0] for a in acc])
-            j = np.array([a[1] for a in acc])
-            vals = np.array([a[2] for a in acc])
-            for w in self._push_rows(t, j, vals, na):
-                if self._todo.qsize() >= MAX_PENDING:
-                    old = self._todo.get_nowait()
-                    self.health.fault("worker", f"window {old.index} skipped: the OMA falls behind the "
-                                      "stream",
-                                      {"skipped": self.health.counts.get("worker", 0) + 1})
-                self._todo.put(w)
+            closed += self.tracker.push_wind([w[0] for w in wind], np.array([w[1] for w in wind]))
+        t, j, vals = self._ingest()
+        if len(t):
+            closed += self._push_rows(t, j, vals, len(self.axes))
+            self.health.ok("stream", f"{int(self.received.sum())} samples from {len(self.sensors)} sensors",
+                           {"samples": int(self.received.sum()), "deserialized": self.deserialized})
+        for w in closed:
+            if self._todo.qsize() >= MAX_PENDING:
+                old = self._todo.get_nowait()
+                self.health.fault("worker", f"window {old.index} skipped: the OMA falls behind the stream",
+                                  {"skipped": self.health.counts.get("worker", 0) + 1})
+            self._todo.put(w)
         while True:
             try:
                 res = self._done.get_nowait()
@@ -227,6 +407,7 @@ class ModalTrackerNode(TwinNode):
                               error=True)
             return
         res, tracks, seen = out
+        self.windows_published += 1
         t_ns = max(0, int(round(res.t_end_s * 1e9)))
         self.pub_modes.publish(msgs.json_string(res.to_dict()))
         self.pub_tracks.publish(msgs.json_string(tracks))
@@ -270,6 +451,9 @@ class ModalTrackerNode(TwinNode):
 #: (name, description, declare options) of the node's own parameters (defaults:
 #: config/nodes/modal_tracker.yaml)
 _PARAMS = (
+    ("input", "measured: the per-sensor Imu topics (sensor axes); predicted: the structure node's batched "
+     "sensor table (Gs axes; one message per step or block)", {"choices": ("measured", "predicted"),
+                                                              "read_only": True}),
     ("sensors", "accelerometer ids, comma-separated ('' = the twin bridge's accelerometers)",
      {"read_only": True}),
     ("axes", "sensor axes tracked, letters of 'xyz'", {"read_only": True}),

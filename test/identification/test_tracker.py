@@ -119,6 +119,24 @@ def test_gaps_dead_channel_and_wind_tag():
         assert d["wind"]["direction_from_deg"] == pytest.approx(math.degrees(math.atan2(-3, -4)) % 360)
 
 
+def test_a_window_waits_for_the_wind_stream():
+    """Anemometers on their own topics may lag the accelerations: a window whose accelerations are all in
+    closes only when the wind has passed its end too (then it carries every wind sample of the window); a
+    wind stream that stops does not hold the windows for more than a hop."""
+    t, y = record(600.0, seed=3)
+    tr = ModalTracker(NAMES, FS, CFG)
+    assert tr.push_wind([0.0], [[3.0, 4.0, 0.0]]) == []
+    assert tr.push(t[:3200], y[:3200]) == []          # 320 s in: window 0 (0..300 s) waits for the wind
+    wind_t = np.arange(0.5, 400.0, 0.5)
+    closed = tr.push_wind(wind_t, np.tile([3.0, 4.0, 0.0], (len(wind_t), 1)))
+    assert [w.index for w in closed] == [0]
+    assert len(closed[0].wind) == 600                 # t = 0, 0.5, .. 299.5 s
+    # the wind stops at 399.5 s: each later window closes a hop (50 s) after its time, with the wind it has
+    more = tr.push(t[3200:], y[3200:])
+    assert [w.index for w in more] == [1, 2, 3, 4]
+    assert [len(w.wind) for w in more] == [600, 600, 500, 400]
+
+
 def test_flat_channels_and_noise_give_a_diagnostic_never_a_mode():
     n = 4000
     t = np.arange(n) / FS
