@@ -151,8 +151,11 @@ class SteadyStateFilter:
             raise ValueError(f"y: expected (n_t, {m}), got {y.shape}")
         n_t, n = y.shape[0], self.model.n
         present = np.isfinite(y)
-        pat, inv = np.unique(present, axis=0, return_inverse=True)
-        inv = np.asarray(inv).reshape(-1)
+        if present.all():  # the common case: one pattern (np.unique over rows costs a sort)
+            pat, inv = np.ones((1, m), bool), np.zeros(n_t, np.intp)
+        else:
+            pat, inv = np.unique(present, axis=0, return_inverse=True)
+            inv = np.asarray(inv).reshape(-1)
         X = np.empty((n_t, n))
         Fs = []
         for j, p in enumerate(pat):
@@ -182,11 +185,16 @@ class SteadyStateFilter:
         ll = 0.0
         for j, p in enumerate(pat):
             g = self.gain_for(p)
-            rows = inv == j
-            ej = y[rows][:, p] - Xp[rows] @ g.HPhi.T
-            e[np.ix_(rows, p)] = ej
-            nis[rows] = np.einsum("ti,ij,tj->t", ej, g.S_inv, ej)
-            ll += -0.5 * float(nis[rows].sum() + rows.sum() * (g.logdet_S + p.sum() * np.log(2 * np.pi)))
+            if len(pat) == 1:
+                ej = y - Xp @ g.HPhi.T
+                e, rows = ej, slice(None)
+            else:
+                rows = inv == j
+                ej = y[rows][:, p] - Xp[rows] @ g.HPhi.T
+                e[np.ix_(rows, p)] = ej
+            nis[rows] = ((ej @ g.S_inv) * ej).sum(axis=1)
+            n_rows = n_t if len(pat) == 1 else int(rows.sum())
+            ll += -0.5 * float(nis[rows].sum() + n_rows * (g.logdet_S + p.sum() * np.log(2 * np.pi)))
         return FilterResult(X, e, nis, present.sum(1), ll)
 
     # ---------------------------------------------------------------- smoother
