@@ -13,6 +13,7 @@ stretch. Peak RSS from ``resource.getrusage`` (the whole process).
 from __future__ import annotations
 
 import argparse
+import os
 import resource
 import time
 
@@ -43,11 +44,12 @@ def build(n_modes: int = 100):
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog="skewwind bench estimation", description=__doc__.splitlines()[0])
-    ap.add_argument("--quick", action="store_true", help="10 min of record, 20 baseline steps")
+    ap.add_argument("--quick", action="store_true", help="20 modes, 10 min of record, 20 baseline steps")
+    ap.add_argument("--modes", type=int, default=100, help="modes of the model")
     ap.add_argument("--hours", type=float, default=1.0, help="record length [h]")
     args = ap.parse_args(argv)
     hours = 1 / 6 if args.quick else args.hours
-    model, t_model = build()
+    model, t_model = build(20 if args.quick else args.modes)
     t0 = time.perf_counter()
     kf = SteadyStateFilter(model)
     J, _Ps = kf.smoother_gain
@@ -74,7 +76,9 @@ def main(argv: list[str] | None = None) -> int:
     cf.filter(y[:n_base])
     t_base = (time.perf_counter() - t0) / n_base
     per_step = t_filter / n_t
-    print(f"estimation: default bridge, {model.nm} modes ({model.n} states), {m} channels at "
+    load = os.getloadavg()[0]
+    print(f"estimation (load average {load:.1f} on {os.cpu_count()} CPUs): default bridge, {model.nm} modes "
+          f"({model.n} states), {m} channels at "
           f"{1 / model.dt:g} Hz, {hours:g} h = {n_t} steps")
     print(f"  set-up: model + discretisation {t_model:.2f} s, Riccati + smoother gain {t_gain:.2f} s "
           "(once per mean-wind state)")
