@@ -1,7 +1,8 @@
-"""Flutter: section or bridge critical speed, 360-deg direction sweep, live margin; PNG curves and polar."""
+"""Flutter: section or bridge critical speed, direction sweep, live and measured margins; PNG plots."""
 
 from __future__ import annotations
 
+import json
 import sys
 
 import numpy as np
@@ -33,6 +34,7 @@ from skewwind_ros.flutter.bridge import (
     select_modes,
 )
 from skewwind_ros.flutter.margin import MarginThresholds, flutter_margin_from_wind
+from skewwind_ros.flutter.measured import WindowEstimate, measured_margin
 from skewwind_ros.flutter.section import solve_k
 from skewwind_ros.flutter.sweep import direction_sweep
 from skewwind_ros.structure import load_bridge, modal_model
@@ -238,6 +240,86 @@ def _margin(a) -> int:
     return 0 if m.status in ("OK", "NOT_APPLICABLE") else 1
 
 
+def _read_windows(path: str) -> list[WindowEstimate]:
+    """OMA window documents (the modal tracker's ``/skewwind/modal/modes`` JSON): a JSON array, an object with
+    ``windows``, or JSON Lines (one document per line). A document without a wind tag is skipped (counted)."""
+    try:
+        text = open(path, encoding="utf-8").read()
+    except OSError as exc:
+        raise ValueError(f"{path}: cannot read: {exc.strerror}") from None
+    try:
+        doc = json.loads(text)
+        docs = doc.get("windows") if isinstance(doc, dict) else doc
+    except json.JSONDecodeError:
+        try:
+            docs = [json.loads(line) for line in text.splitlines() if line.strip()]
+        except json.JSONDecodeError as exc:
+            raise ValueError(f"{path}: neither JSON nor JSON Lines ({exc})") from None
+    if isinstance(docs, dict):
+        docs = [docs]
+    if not isinstance(docs, list):
+        raise ValueError(f"{path}: expected a list of OMA window documents")
+    out, skipped = [], []
+    for k, d in enumerate(docs):
+        try:
+            out.append(WindowEstimate.from_dict(d))
+        except ValueError as exc:
+            skipped.append(f"document {k}: {exc}")
+    if skipped:
+        print(f"{len(skipped)} window document(s) skipped: " + "; ".join(skipped[:3])
+              + (" ..." if len(skipped) > 3 else ""))
+    return out
+
+
+def _measured(a) -> int:
+    modes = [int(x) for x in a.modes.split(",") if x.strip()] if a.modes else None
+    f_hz = [float(x) for x in a.f_hz.split(",") if x.strip()] if a.f_hz else None
+    if modes is None and f_hz is None:
+        raise ValueError("give the critical mode(s): --modes (model mode indices) or --f-hz (frequencies)")
+    ws = _read_windows(a.windows)
+    sector = None if a.direction_deg is None else (np.deg2rad(a.direction_deg), np.deg2rad(a.sector_deg))
+    r = measured_margin(ws, model_modes=modes, f_hz=f_hz, indicator=a.indicator, variable=a.variable,
+                        degree=a.degree, sector=sector, U_min=a.U_min, level=a.level, max_ratio=a.max_ratio)
+    print(f"{len(ws)} windows read from {a.windows}")
+    for n in r.notes:
+        print(f"  {n}")
+    print(r.summary())
+    if a.U_pred is not None and r.usable:
+        agree = r.U_lo <= a.U_pred <= r.U_hi
+        print(f"predicted U_cr {a.U_pred:.1f} m/s: {'inside' if agree else 'OUTSIDE'} the measured interval")
+    if a.png:
+        r.plot(a.png, U_cr_predicted=a.U_pred)
+        print(f"plot: {a.png}")
+    return 0 if r.usable else 1
+
+
+def _measured_parser(sub) -> Parser:
+    """The ``measured`` subcommand: the measured margin of OMA windows (flutter/measured.py)."""
+    m = sub.add_parser("measured", help="measured flutter margin: OMA damping vs wind speed extrapolated")
+    m.add_argument("windows",
+                   help="OMA window documents (JSON array or JSON Lines of /skewwind/modal/modes)")
+    m.add_argument("--modes", default="",
+                   help="model mode index(es) of the critical mode or pair, e.g. 3 or 2,5")
+    m.add_argument("--f-hz", default="", help="reference frequency(ies) [Hz] instead, e.g. 0.1,0.278")
+    m.add_argument("--indicator", choices=("damping", "decay_rate", "zw"), default=None,
+                   help="default: damping for one mode, zw (Zimmerman-Weissenburger) for a pair")
+    m.add_argument("--variable", choices=("U", "U2"), default=None, help="regression variable (default U)")
+    m.add_argument("--degree", type=int, choices=(1, 2), default=None,
+                   help="polynomial degree (default 1 for damping, 2 for zw)")
+    m.add_argument("--direction-deg", type=finite_float, default=None,
+                   help="centre of the direction sector, wind from [deg] (default: all windows)")
+    m.add_argument("--sector-deg", type=number(float, gt=0, le=180, unit="deg"), default=30.0,
+                   help="half width of the sector [deg]")
+    m.add_argument("--U-min", type=nonneg_float, default=0.0, help="leave out slower windows [m/s]")
+    m.add_argument("--level", type=number(float, ge=0.5, lt=1), default=0.95, help="confidence level")
+    m.add_argument("--max-ratio", type=number(float, gt=1), default=2.0,
+                   help="refuse an extrapolation beyond this multiple of the highest measured speed")
+    m.add_argument("--U-pred", type=positive_float, default=None, help="predicted U_cr to compare [m/s]")
+    m.add_argument("--png", default="measured_margin.png", help="output PNG ('' for none)")
+    m.set_defaults(fn=_measured)
+    return m
+
+
 def _section_parser(sub) -> Parser:
     """The ``section`` subcommand: a typical section (its own options; shared ones in _shared_options)."""
     s = sub.add_parser("section", help="typical-section flutter (p-k or k-method)")
@@ -361,6 +443,7 @@ def main(argv: list[str] | None = None) -> int:
     sub = ap.add_subparsers(dest="cmd", required=True)
     _shared_options(_section_parser(sub), _plate_parser(sub), _bridge_parser(sub), _sweep_parser(sub),
                     _margin_parser(sub))
+    _measured_parser(sub)
     a = ap.parse_args(argv)
     limiter = _limit_threads()
     try:

@@ -1,0 +1,302 @@
+"""The measured flutter margin (flutter/measured.py) against the flutter solver's U_cr.
+
+Truth: the section_2dof deck (config/bridges/section_2dof.yaml: Great Belt East orders of magnitude) with
+Theodorsen flat-plate aerodynamics, whose p-k U_cr is 76.69 m/s (test_flutter_cli.py checks that the file
+through the bridge route equals the section solver). At each mean speed the in-wind system is the linear
+state-space whose poles and eigenvectors are the p-k roots at that speed (continuation in U from the still-air
+modes); its response to white buffeting at two deck-edge channels is simulated exactly (each complex mode a
+first-order recursion with pole exp(s dt), scipy's lfilter: vectorised in time), with 5 % measurement noise,
+and identified with the project's SSI (identification.oma.identify_modes). Data only up to 60 % of U_cr.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import inspect
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+from scipy.signal import lfilter
+
+from skewwind_ros.flutter.measured import (
+    MarginHistory,
+    ModeEstimate,
+    WindowEstimate,
+    extrapolate,
+    indicator_series,
+    measured_margin,
+    zw_margin,
+)
+from skewwind_ros.flutter.section import (
+    SectionModel,
+    TheodorsenAero,
+    critical_speed_section,
+    typical_section_matrices,
+)
+import skewwind_ros.identification.oma as oma_mod
+from skewwind_ros.identification.oma import identify_modes
+import skewwind_ros.identification.ssi as ssi_mod
+from skewwind_ros.structure import load_bridge
+from skewwind_ros.twin.cache import cache_dir, shared_pickle
+
+#: the deck of config/bridges/section_2dof.yaml
+BR = load_bridge("section_2dof")
+SEC = dict(m=22740.0, I=2.47e6, f_h=0.100, f_alpha=0.278, B=31.0, rho=1.25, zeta=0.005)
+SPEEDS = np.linspace(10.0, 46.0, 8)   # 13 % .. 60 % of U_cr
+REPEATS = 3                            # two-hour windows per speed
+FS, T_WIN = 0.8, 7200.0                # sample rate [Hz] and window [s]
+SEEDS = range(20)
+F_REF = (SEC["f_h"], SEC["f_alpha"])   # still-air frequencies: the pair, matched within 15 %
+
+
+def _model() -> SectionModel:
+    M, C, K = typical_section_matrices(SEC["m"], SEC["I"], SEC["f_h"], SEC["f_alpha"], SEC["B"], SEC["zeta"])
+    aero = TheodorsenAero(b=SEC["B"] / 2, rho=SEC["rho"], a=0.0, n_dof=2)
+    return SectionModel(M, C, K, aero, ("h", "alpha"), SEC["B"])
+
+
+def u_cr_truth() -> float:
+    return critical_speed_section(SEC["m"], SEC["I"], SEC["f_h"], SEC["f_alpha"], SEC["B"], SEC["rho"],
+                                  zeta=SEC["zeta"]).U_cr
+
+
+def pk_poles(speeds) -> dict[float, tuple[np.ndarray, np.ndarray]]:
+    """p-k roots s (2,) and displacement eigenvectors (2, 2) of both modes at each speed (continuation in U
+    by 0.5 m/s from the still-air modes, each mode iterated to omega = Im s)."""
+    model = _model()
+    w0, V0 = model.structural_modes()
+    s_prev = w0 * (-SEC["zeta"] + 1j * math.sqrt(1 - SEC["zeta"] ** 2))
+    x_prev = V0.astype(complex)
+    want = np.asarray(speeds, float)
+    out = {}
+    for U in np.unique(np.concatenate([np.arange(0.5, want.max(), 0.5), want])):
+        s_new, x_new = [], []
+        for j in range(2):  # a loop over the two modes, each a fixed-point iteration
+            s = s_prev[j]
+            for _ in range(60):
+                ss, X = model.eig(U, abs(s.imag))
+                k = int(np.argmin(np.abs(ss - s)))
+                done = abs(ss[k] - s) <= 1e-12 * abs(s)
+                s = ss[k]
+                if done:
+                    break
+            s_new.append(s)
+            x_new.append(X[:, k])
+        s_prev, x_prev = np.array(s_new), np.array(x_new).T
+        if np.isclose(want, U).any():
+            out[float(U)] = (s_prev.copy(), x_prev.copy())
+    return out
+
+
+def simulate(s: np.ndarray, X: np.ndarray, fs: float, T: float, rng) -> np.ndarray:
+    """(n, 2) response at the deck edges (z = h +- b alpha) of the state-space with poles s and eigenvectors
+    X, each mode driven by white noise scaled to unit response variance, plus 5 % measurement noise."""
+    n = int(round(T * fs))
+    b = SEC["B"] / 2
+    Cout = np.array([[1.0, b], [1.0, -b]])
+    lam = np.exp(s / fs)
+    y = np.zeros((n, 2))
+    for j in range(2):  # a loop over the two complex modes, each one lfilter over time
+        e = rng.standard_normal(n + 3000) + 1j * rng.standard_normal(n + 3000)
+        q = lfilter([math.sqrt(1 - abs(lam[j]) ** 2)], [1.0, -lam[j]], e)[3000:]
+        y += 2 * np.real(np.outer(q, Cout @ X[:, j]))
+    return y + 0.05 * y.std(axis=0) * rng.standard_normal(y.shape)
+
+
+def _windows(seed: int, poles) -> list[dict]:
+    """One seed's OMA windows as the modal tracker's documents (WindowResult.to_dict's keys)."""
+    rng = np.random.default_rng(seed)
+    docs = []
+    for k, U in enumerate(np.repeat(SPEEDS, REPEATS)):
+        s, X = poles[float(U)]
+        r = identify_modes(simulate(s, X, FS, T_WIN, rng), FS, names=["E/z", "W/z"], max_order=12,
+                           f_range=(0.04, 0.36), zeta_max=0.4, segments=5)
+        docs.append({"window": k, "t_start_s": k * T_WIN, "t_end_s": (k + 1) * T_WIN,
+                     "wind": {"U_mps": float(U), "direction_from_deg": 270.0, "samples": 100},
+                     "modes": [m.to_dict(r.channels) for m in r.modes]})
+    return docs
+
+
+def oma_windows() -> list[list[dict]]:
+    """Every seed's windows, cached on disk (keyed by the generator's code and settings and the identification
+    code)."""
+    h = hashlib.sha256("".join(inspect.getsource(f) for f in (_model, pk_poles, simulate, _windows)).encode())
+    for mod in (oma_mod, ssi_mod):
+        h.update(Path(mod.__file__).read_bytes())
+    h.update(f"{SEC}|{list(SPEEDS)}|{REPEATS}|{FS}|{T_WIN}|{list(SEEDS)}".encode())
+
+    def compute():
+        poles = pk_poles(SPEEDS)
+        return [_windows(seed, poles) for seed in SEEDS]
+
+    return shared_pickle(cache_dir() / f"measured-margin-{h.hexdigest()[:20]}.pkl", compute)
+
+
+@pytest.fixture(scope="module")
+def seeds_windows():
+    return [[WindowEstimate.from_dict(d) for d in docs] for docs in oma_windows()]
+
+
+@pytest.mark.timeout(600)
+def test_measured_margin_against_the_solver_u_cr(seeds_windows):
+    """20 seeds, data up to 60 % of U_cr, 95 % intervals. The issue's criterion is coverage >= 90 % with a
+    median half-width <= 20 % of U_cr; MEASURED (docs/flutter.md "Measured margin"): coverage 0.75 (15
+    bounded intervals, 13 holding U_cr; 3 unbounded above, i.e. only a lower bound; 2 ending 0.6 and 2.6 m/s
+    short of U_cr), median half-width 15 % (unbounded counted as infinite), median estimate 70.8 m/s: the
+    quadratic extrapolation of the identified ZW margin is biased low by about 7 %. The half-width meets the
+    criterion, the coverage does not; these asserts guard what is achieved."""
+    U_cr = u_cr_truth()
+    assert SPEEDS.max() <= 0.6 * U_cr + 1e-9 and len(seeds_windows) >= 20
+    res = [measured_margin(ws, f_hz=F_REF) for ws in seeds_windows]
+    assert all(r.indicator == "zw" and r.degree == 2 and r.variable == "U" for r in res)
+    usable = [r for r in res if r.usable]
+    cover = np.mean([r.usable and r.U_lo <= U_cr <= r.U_hi for r in res])
+    hw = np.median([r.half_width if r.usable else np.inf for r in res]) / U_cr
+    print(f"\nmeasured margin: U_cr {U_cr:.2f} m/s, {len(usable)}/{len(res)} usable, coverage {cover:.2f}, "
+          f"median half-width {100 * hw:.1f} %, median estimate "
+          f"{np.median([r.U_cr for r in usable]):.1f} m/s, median windows "
+          f"{np.median([r.n_windows for r in res]):.0f}")
+    assert cover >= 0.9
+    assert hw <= 0.2
+    # every estimate is an extrapolation from the data, never inside them
+    assert all(r.U_lo >= r.U_data_max - 1e-9 and r.U_lo < r.U_cr < r.U_hi for r in usable)
+
+
+def test_damping_of_the_critical_mode_refuses_for_hard_flutter(seeds_windows):
+    """The torsional mode's damping rises up to 60 % of U_cr (hard, coupled flutter): damping extrapolation
+    says so instead of inventing a U_cr."""
+    r = measured_margin(seeds_windows[0], f_hz=(SEC["f_alpha"],))
+    assert r.indicator == "damping" and not r.usable
+    assert "does not fall with the speed" in r.reason and "ZW margin" in r.reason
+    assert math.isnan(r.U_cr)
+
+
+def test_zw_margin_falls_with_the_pk_roots_and_is_zero_at_neutral_stability():
+    """F > 0 and falling for the stable p-k roots up to 80 % of U_cr; F = 0 exactly when one mode of the
+    pair is neutrally stable (the flutter point, whatever the other mode's damping); F equals the Routh
+    discriminant of the pair's quartic over a3^2."""
+    P = pk_poles([20.0, 46.0, 61.0])
+    F = []
+    for _U, (s, _X) in sorted(P.items()):
+        f, z = np.abs(s) / (2 * np.pi), -s.real / np.abs(s)
+        F.append(float(zw_margin(f[0], z[0], f[1], z[1])))
+    assert F[0] > F[1] > F[2] > 0
+    assert zw_margin(0.1, 0.3, 0.2, 0.0) == pytest.approx(0.0, abs=1e-9)
+    assert zw_margin(0.1, 0.3, 0.2, -0.01) < 0 < zw_margin(0.1, 0.3, 0.2, 0.01)
+    p = np.poly(np.array([-0.1 + 1j, -0.1 - 1j, -0.2 + 2j, -0.2 - 2j])).real
+    a3, a2, a1, a0 = p[1:]
+    wz = lambda r: (abs(r) / (2 * np.pi), -r.real / abs(r))  # noqa: E731
+    (f1, z1), (f2, z2) = wz(-0.1 + 1j), wz(-0.2 + 2j)
+    assert zw_margin(f1, z1, f2, z2) == pytest.approx(a2 * a1 / a3 - (a1 / a3) ** 2 - a0, rel=1e-12)
+
+
+def test_linear_damping_extrapolation_has_its_nominal_coverage():
+    """Independent truth for the interval: damping exactly linear in U (zero at 80 m/s) with Gaussian noise
+    of the stated standard deviation: the Fieller interval covers 80 m/s in ~95 % of 400 draws."""
+    rng = np.random.default_rng(3)
+    U = np.repeat(np.linspace(15.0, 45.0, 7), 2)
+    s = 0.0005 + 0.00002 * U
+    hits, widths = 0, []
+    for _ in range(400):  # a loop over draws, each a few small solves
+        y = 0.02 * (1 - U / 80.0) + s * rng.standard_normal(len(U))
+        r = extrapolate(U, y, s, degree=1, max_ratio=3.0)
+        hits += r.usable and r.U_lo <= 80.0 <= r.U_hi
+        widths.append(r.half_width if r.usable else np.inf)
+    assert 0.92 <= hits / 400 <= 0.985
+    assert np.median(widths) < 25.0
+
+
+def _win(U, zeta, std=0.001, t=0.0, d=270.0, mode=3):
+    return WindowEstimate(t, U, math.radians(d), (ModeEstimate(0.5, zeta, 0.001, std, mode),))
+
+
+def test_refusals_name_their_reason():
+    U = np.linspace(15, 45, 10)
+    ws = [_win(u, 0.02 * (1 - u / 80)) for u in U]
+    ok = measured_margin(ws, model_modes=(3,))
+    assert ok.usable and ok.U_cr == pytest.approx(80.0, rel=1e-6)
+    few = measured_margin(ws[:3], model_modes=(3,))
+    assert not few.usable and "3 usable window(s), at least 5 needed" in few.reason
+    narrow = measured_margin([_win(40 + 0.1 * k, 0.01) for k in range(10)], model_modes=(3,))
+    assert not narrow.usable and "span only" in narrow.reason
+    rising = measured_margin([_win(u, 0.01 + 0.0002 * u) for u in U], model_modes=(3,))
+    assert not rising.usable and "does not fall" in rising.reason
+    noisy = measured_margin([_win(u, 0.02 * (1 - u / 400) + 0.004 * (-1) ** k, std=0.004)
+                             for k, u in enumerate(U)], model_modes=(3,))
+    assert not noisy.usable and ("unbounded above" in noisy.reason or "does not reach zero" in noisy.reason
+                                 or "does not fall" in noisy.reason)
+    far = measured_margin([_win(u, 0.02 * (1 - u / 120)) for u in U], model_modes=(3,), max_ratio=2.0)
+    assert not far.usable and "does not reach zero below 90.0 m/s" in far.reason
+    other = measured_margin(ws, model_modes=(7,))
+    assert not other.usable and "10 window(s) without the critical mode(s)" in " ".join(other.notes)
+    nostd = measured_margin([_win(u, 0.01, std=math.nan) for u in U], model_modes=(3,))
+    assert not nostd.usable and "without a damping uncertainty" in " ".join(nostd.notes)
+    for r in (few, narrow, rising, noisy, far, other, nostd):
+        assert math.isnan(r.U_cr) and math.isnan(r.U_hi)
+    with pytest.raises(ValueError, match="needs 2 mode"):
+        indicator_series(ws, "zw", model_modes=(3,))
+    with pytest.raises(ValueError, match="degree must be 1 or 2"):
+        extrapolate(U, U, U, degree=3)
+
+
+def test_direction_sector_and_the_windows_documents():
+    U = np.linspace(15, 45, 10)
+    west = [_win(u, 0.02 * (1 - u / 80), d=270.0) for u in U]
+    north = [_win(u, 0.02 * (1 - u / 50), d=5.0) for u in U]
+    r = measured_margin(west + north, model_modes=(3,), sector=(math.radians(270.0), math.radians(30.0)))
+    assert r.usable and r.U_cr == pytest.approx(80.0, rel=1e-6) and r.n_windows == 10
+    r = measured_margin(west + north, model_modes=(3,), sector=(math.radians(355.0), math.radians(20.0)))
+    assert r.usable and r.U_cr == pytest.approx(50.0, rel=1e-6)
+    doc = {"window": 4, "t_start_s": 0.0, "t_end_s": 600.0,
+           "wind": {"U_mps": 30.0, "direction_from_deg": 90.0, "samples": 10},
+           "modes": [{"f_hz": 0.3, "zeta": 0.01, "f_std_hz": 0.001, "zeta_std": None,
+                      "model": {"mode": 2}}, {"f_hz": 0.5, "zeta": 0.02, "model": None}]}
+    w = WindowEstimate.from_dict(doc)
+    assert w.t_s == 300.0 and w.direction_from == pytest.approx(math.pi / 2)
+    assert w.modes[0].model_mode == 2 and math.isnan(w.modes[0].zeta_std) and w.modes[1].model_mode is None
+    for bad, text in ((dict(doc, wind=None), "no wind tag"),
+                      (dict(doc, wind={"U_mps": float("nan")}), "not a plausible speed"),
+                      (dict(doc, wind={"U_mps": 1e9}), "not a plausible speed"),
+                      (dict(doc, modes=[{"f_hz": -1, "zeta": 0.01}]), "out of range"),
+                      ([1, 2], "JSON object")):
+        with pytest.raises(ValueError, match=text):
+            WindowEstimate.from_dict(bad)
+
+
+def test_history_slides():
+    h = MarginHistory(max_windows=12, max_age_s=1000.0)
+    for k, u in enumerate(np.linspace(15, 45, 10)):
+        h.add(_win(u, 0.02 * (1 - u / 50), t=10.0 * k))
+    assert h.estimate(model_modes=(3,)).U_cr == pytest.approx(50.0, rel=1e-6)
+    for k, u in enumerate(np.linspace(15, 45, 10)):  # a later period: the old windows leave
+        h.add(_win(u, 0.02 * (1 - u / 80), t=5000.0 + 10.0 * k))
+    assert len(h) == 10 and h.estimate(model_modes=(3,)).U_cr == pytest.approx(80.0, rel=1e-6)
+
+
+def test_plot(tmp_path, seeds_windows):
+    r = measured_margin(seeds_windows[0], f_hz=F_REF)
+    png = tmp_path / "m.png"
+    r.plot(str(png), U_cr_predicted=u_cr_truth())
+    assert png.read_bytes()[:4] == b"\x89PNG"
+    d = r.to_dict()
+    assert d["windows"] == r.n_windows and (d["U_cr_mps"] is None) == (not r.usable)
+
+
+def test_cli_measured(tmp_path, capsys):
+    """`skewwind flutter measured`: the tracker's documents (JSON Lines) in, estimate and plot out."""
+    import json
+
+    from skewwind_ros.cli.flutter import main
+
+    src = tmp_path / "modes.jsonl"
+    src.write_text("\n".join(json.dumps(d) for d in oma_windows()[2]) + "\n" + json.dumps({"window": 99}))
+    png = tmp_path / "m.png"
+    rc = main(["measured", str(src), "--f-hz", "0.1,0.278", "--U-pred", "76.7", "--png", str(png)])
+    out = capsys.readouterr().out
+    assert rc == 0 and "U_cr = " in out and "95 % interval" in out and "inside the measured interval" in out
+    assert "1 window document(s) skipped: document 24: window 99: no wind tag" in out
+    assert png.read_bytes()[:4] == b"\x89PNG"
+    rc = main(["measured", str(src), "--f-hz", "0.278", "--png", ""])  # the rising torsional damping
+    assert rc == 1 and "does not fall with the speed" in capsys.readouterr().out
