@@ -39,6 +39,7 @@ __all__ = [
     "MODAL_MODES_TOPIC", "MODAL_TRACKS_TOPIC", "MODAL_DRIFT_TOPIC",
     "TF_STATIC_TOPIC",
     "ESTIMATED_SENSORS_TOPIC", "ESTIMATED_NODES_TOPIC",
+    "FLUTTER_MEASURED_TOPIC",
 ]
 
 #: Prefix of every topic of the twin except ``/diagnostics`` and ``/clock``.
@@ -85,6 +86,8 @@ MODAL_DRIFT_TOPIC = NAMESPACE + "modal/drift"
 ESTIMATED_SENSORS_TOPIC = NAMESPACE + "estimated/sensors"
 #: The state estimator's estimated dynamic displacement at every girder node, with standard deviations.
 ESTIMATED_NODES_TOPIC = NAMESPACE + "estimated/nodes"
+#: The measured flutter margin (OMA damping trend extrapolated), beside the predicted one (Float64MultiArray).
+FLUTTER_MEASURED_TOPIC = NAMESPACE + "flutter/measured"
 #: Per-node health (the ROS convention's name).
 DIAGNOSTICS_TOPIC = "/diagnostics"
 #: Simulation clock (lockstep and replay; the ROS convention's name).
@@ -159,6 +162,7 @@ TOPICS: tuple[Topic, ...] = (
     Topic(MODAL_DRIFT_TOPIC, _DIAG, "stream"),
     Topic(ESTIMATED_SENSORS_TOPIC, _CLOUD, "stream"),
     Topic(ESTIMATED_NODES_TOPIC, _CLOUD, "stream"),
+    Topic(FLUTTER_MEASURED_TOPIC, "std_msgs/msg/Float64MultiArray", "stream"),
     Topic(DIAGNOSTICS_TOPIC, _DIAG, "reliable"),
     Topic(CLOCK_TOPIC, "rosgraph_msgs/msg/Clock", "stream"),
     Topic(WIND_TOPIC, _CLOUD, "stream"),

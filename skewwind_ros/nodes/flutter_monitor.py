@@ -9,6 +9,16 @@ Subscribes ``/skewwind/wind/elements``. Publishes once per second of the data's 
   parameter that changes it is set (``warn_margin`` / ``error_margin`` / ``min_speed_mps`` change only the
   levels; the polar is recomputed on ``recompute_polar:=true``).
 
+With ``measured_modes`` set (or by default on a two-mode section model), it also subscribes the modal
+tracker's ``/skewwind/modal/modes`` (one JSON document per OMA window) and publishes after each window
+
+* ``/skewwind/flutter/measured`` (std_msgs/Float64MultiArray, values ``twin.flutter_stage.MEASURED_FIELDS``):
+  the measured U_cr with its interval beside the predicted one (``twin.MeasuredStage``), only when there is an
+  estimate; the numbers also join the flutter status (``measured_*`` values);
+* the ``measured`` item on ``/diagnostics``: OK while they agree or while there is no estimate yet (its reason
+  in the message), WARN while measured and predicted disagree beyond their uncertainty (clears by itself:
+  the history slides). A window document that cannot be used is dropped and named (item ``modal``).
+
 Thresholds are parameters (validated: 0 < error_margin <= warn_margin). Bad wind tables (layout, NaN,
 duplicate, out-of-order or future stamps) are dropped and named (item ``wind``); rows beyond the plausibility
 gate (``gate_wind_*``, :func:`twin.gates.wind_table`) are left out of the statistics, counted and named; an
@@ -21,20 +31,32 @@ solver's U_max, documented in docs/topics.md, and is sent as the string "inf").
 from __future__ import annotations
 
 from dataclasses import replace
+import json
+import math
 import os
 import sys
 
 from rcl_interfaces.msg import SetParametersResult
+from std_msgs.msg import Float64MultiArray, MultiArrayDimension
 
 from skewwind_ros import msgs
-from skewwind_ros.contract import FLUTTER_POLAR_TOPIC, FLUTTER_STATUS_NAME, FLUTTER_STATUS_TOPIC, WIND_TOPIC
-from skewwind_ros.msgs import DiagnosticArray, PointCloud2, qos
+from skewwind_ros.contract import (
+    FLUTTER_MEASURED_TOPIC,
+    FLUTTER_POLAR_TOPIC,
+    FLUTTER_STATUS_NAME,
+    FLUTTER_STATUS_TOPIC,
+    MODAL_MODES_TOPIC,
+    WIND_TOPIC,
+)
+from skewwind_ros.msgs import DiagnosticArray, PointCloud2, String, qos
 from skewwind_ros.nodes.lockstep import Readiness
 from skewwind_ros.nodes.parameters import declare, param
 from skewwind_ros.nodes.runtime import run_nodes
 from skewwind_ros.nodes.stamps import StampGuard, read_table
 from skewwind_ros.nodes.twin_node import TwinNode
 from skewwind_ros.twin import FlutterStage, build_layout, gates
+from skewwind_ros.twin.flutter_stage import MEASURED_FIELDS, MeasuredStage
+from skewwind_ros.twin.structure_stage import modal_of
 
 _LEVEL = {"OK": msgs.OK, "WARN": msgs.WARN, "ERROR": msgs.ERROR}
 
@@ -74,6 +96,7 @@ class FlutterMonitorNode(TwinNode):
         self.limits = self.gate_limits("wind_speed_mps", "wind_vertical_mps", "wind_inclination_rad")
         self.guard = StampGuard(WIND_TOPIC, self.future_tolerance_s)
         self.sub_wind = self.stream_subscription(PointCloud2, WIND_TOPIC, self._on_wind, s, item="wind")
+        self._measured_setup(s)
         self.add_on_set_parameters_callback(self._on_params)
         self.readiness = Readiness(self, lambda: self.sub_wind.get_publisher_count() >= 1)
 
@@ -123,9 +146,84 @@ class FlutterMonitorNode(TwinNode):
             self.health.pub.publish(arr)
             self.output_resumed()
 
+    # ------------------------------------------------------------------------------ measured margin
+    def _measured_setup(self, s) -> None:
+        p = {k: param(self, k, d, **o) for k, d, o in _MEASURED_PARAMS}
+        text = p["measured_modes"].strip()
+        if text:
+            try:
+                modes = [int(x) for x in text.split(",") if x.strip()]
+            except ValueError:
+                raise ValueError(f"{self.get_name()}: parameter 'measured_modes': {text!r} must be "
+                                 "comma-separated model mode indices") from None
+        else:
+            mm = modal_of(self.cfg)  # a two-mode section model: the coupled pair
+            modes = [0, 1] if mm.source != "fe" and mm.n_modes == 2 else []
+        self.measured = None
+        if not modes:
+            self.health.ok("measured", "off: set measured_modes (the critical mode, or the coupled pair, as "
+                           "the modal tracker's model mode indices)")
+            return
+        self.measured = MeasuredStage(self.stage, modes, sector_deg=p["measured_sector_deg"],
+                                      min_speed_mps=p["measured_min_speed_mps"],
+                                      max_windows=p["measured_max_windows"],
+                                      max_age_s=p["measured_max_age_s"],
+                                      level=p["measured_level"], rel_tolerance=p["measured_rel_tolerance"])
+        self.stage.measured = self.measured
+        self.pub_measured = self.create_publisher(Float64MultiArray, FLUTTER_MEASURED_TOPIC, s)
+        self.sub_modes = self.stream_subscription(String, MODAL_MODES_TOPIC, self._on_modes, s, item="modal")
+        self.health.ok("measured", f"waiting for OMA windows (model modes {modes})")
+
+    def _on_modes(self, m: String) -> None:
+        try:
+            doc = json.loads(m.data)
+            rep = self.measured.add(doc)
+        except (ValueError, TypeError) as exc:  # json.JSONDecodeError is a ValueError
+            self.health.drop("modal", MODAL_MODES_TOPIC, None, f"OMA window document dropped: {exc}",
+                             "invalid")
+            return
+        if self.health.level("modal") not in ("", "OK"):
+            self.health.ok("modal", "receiving OMA windows")
+        vals = {k: rep[k] for k in MEASURED_FIELDS if k in rep}
+        vals["windows"] = rep["windows"]
+        if rep["usable"]:
+            data = [float(rep[k]) for k in MEASURED_FIELDS]
+            if all(math.isfinite(x) for x in data):
+                msg = Float64MultiArray()
+                msg.layout.dim = [MultiArrayDimension(label=",".join(MEASURED_FIELDS), size=len(data),
+                                                      stride=len(data))]
+                msg.data = data
+                self.pub_measured.publish(msg)
+        if rep["level"] == "WARN":
+            self.health.fault("measured", rep["message"], vals)
+        else:
+            self.health.ok("measured", rep["message"], vals)
+
     def close(self) -> None:
         """Stop the background solver (called by the runtime before the node is destroyed)."""
         self.stage.close()
+
+
+#: (name, description, declare options) of the measured-margin parameters (defaults:
+#: config/nodes/flutter_monitor.yaml)
+_MEASURED_PARAMS = (
+    ("measured_modes", "model modes (the modal tracker's indices) of the critical mode, or of the coupled "
+     "pair, "
+     "comma-separated ('' = the pair of a two-mode section model, else off)", {"read_only": True}),
+    ("measured_sector_deg", "half width of the direction sector around the newest window's direction",
+     {"unit": "deg", "range": (1.0, 180.0), "read_only": True}),
+    ("measured_min_speed_mps", "windows below this mean speed are left out", {"unit": "m/s",
+                                                                              "range": (0.0, 100.0),
+                                                                              "read_only": True}),
+    ("measured_max_windows", "windows kept in the sliding history",
+     {"range": (5, 100000), "read_only": True}),
+    ("measured_max_age_s", "windows older than this before the newest leave the history",
+     {"unit": "s", "range": (60.0, 1e9), "read_only": True}),
+    ("measured_level", "confidence level of the measured interval", {"range": (0.5, 0.999),
+                                                                      "read_only": True}),
+    ("measured_rel_tolerance", "relative band around the predicted U_cr for the agreement test",
+     {"range": (0.0, 1.0), "read_only": True}),
+)
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -13,6 +13,14 @@ alarm it raised clears by itself. Once per simulated second it reports
   current
   speed, ``applicable`` = U_mean >= ``min_speed_mps``;
 * level OK / WARN (margin < warn_margin) / ERROR (margin < error_margin).
+
+Beside it, the *measured* margin (:class:`MeasuredStage`): the modal tracker's OMA windows (their JSON
+documents) go into a sliding :class:`~skewwind_ros.flutter.measured.MarginHistory`; after each window the
+critical mode's damping (or the coupled pair's Zimmerman-Weissenburger margin) of the windows within a
+direction sector around the newest window's direction is extrapolated to its zero crossing
+(:func:`~skewwind_ros.flutter.measured.measured_margin`) and compared with the predicted U_cr of the polar in
+that direction: they *disagree* when the measured interval and the prediction's band (``rel_tolerance``) do
+not overlap. The history slides, so a disagreement clears by itself once newer windows agree.
 """
 
 from __future__ import annotations
@@ -29,6 +37,7 @@ import numpy as np
 import skewwind_ros.flutter as flutter_pkg
 from skewwind_ros.flutter.bridge import ModalData, select_modes
 from skewwind_ros.flutter.margin import MarginThresholds, flutter_margin_from_wind
+from skewwind_ros.flutter.measured import MarginHistory, MeasuredMargin, WindowEstimate
 from skewwind_ros.flutter.sweep import direction_sweep
 import skewwind_ros.structure as structure_pkg
 from skewwind_ros.structure.bridge import resolve_bridge_path
@@ -41,7 +50,8 @@ from skewwind_ros.twin.load_stage import coefficients_for, normal_coefficients_f
 from skewwind_ros.twin.structure_stage import modal_model_of
 from skewwind_ros.wind.directions import beta_G_from_meteo, meteo_from_enu_vector
 
-__all__ = ["FlutterStage", "FlutterStatus", "FLUTTER_MIN_MODES", "section_models", "flutter_modal_data",
+__all__ = ["FlutterStage", "FlutterStatus", "MeasuredStage", "MEASURED_FIELDS", "FLUTTER_MIN_MODES",
+           "section_models", "flutter_modal_data",
            "flutter_margin_now", "flutter_polar"]
 
 
@@ -76,6 +86,7 @@ class FlutterStage:
             polar = self._compute_polar()
         self.beta_G, self.U_cr_3d, self.U_cr_2d, self.f_cr = (np.asarray(p, float) for p in polar)
         self._last = None  # (U, beta_G, FlutterMargin) of the last solve
+        self.measured: MeasuredStage | None = None  # set by the owner: its numbers join the status
         self._k_solved = 0
         self._pool = None
         self._future = None
@@ -178,7 +189,114 @@ class FlutterStage:
         clean = lambda x: x if (isinstance(x, float) and not math.isnan(x)) else -1.0  # noqa: E731
         return FlutterStatus(level=level, message=msg, margin=margin, U_cr_mps=U_cr, U_mean_mps=U,
                              direction_from_deg=math.degrees(d_from) % 360.0,
-                             critical_damping_ratio=clean(zeta), f_cr_hz=clean(f_cr), applicable=applicable)
+                             critical_damping_ratio=clean(zeta), f_cr_hz=clean(f_cr), applicable=applicable,
+                             **(self.measured.values() if self.measured is not None else {}))
+
+
+#: the values of /skewwind/flutter/measured (std_msgs/Float64MultiArray, in this order; docs/topics.md)
+MEASURED_FIELDS = ("U_cr_mps", "U_lo_mps", "U_hi_mps", "U_cr_predicted_mps", "windows", "U_data_max_mps",
+                   "direction_from_deg", "agree")
+
+
+class MeasuredStage:
+    """OMA windows -> the measured flutter margin beside the predicted one (module docstring).
+
+    Parameters
+    ----------
+    stage : FlutterStage
+        Its polar gives the predicted U_cr per direction.
+    model_modes : sequence of int
+        The model modes (the tracker's pairing indices) of the critical mode (1: its damping) or of the
+        coupled pair (2: their ZW margin).
+    sector_deg : float
+        Half width of the direction sector around the newest window's direction [deg].
+    min_speed_mps : float
+        Windows below this mean speed are left out [m/s].
+    max_windows, max_age_s :
+        The sliding history (:class:`~skewwind_ros.flutter.measured.MarginHistory`).
+    level : float
+        Confidence level of the measured interval.
+    rel_tolerance : float
+        Relative band around the predicted U_cr (the model's own uncertainty) for the agreement test.
+    """
+
+    def __init__(self, stage: FlutterStage, model_modes, *, sector_deg: float = 30.0,
+                 min_speed_mps: float = 5.0,
+                 max_windows: int = 500, max_age_s: float = 30 * 86400.0, level: float = 0.95,
+                 rel_tolerance: float = 0.1):
+        self.stage = stage
+        self.modes = tuple(int(m) for m in model_modes)
+        if len(self.modes) not in (1, 2):
+            raise ValueError(f"measured margin: one critical mode or a pair, got {self.modes}")
+        self.sector = math.radians(sector_deg)
+        self.min_speed, self.level, self.tol = float(min_speed_mps), float(level), float(rel_tolerance)
+        self.history = MarginHistory(max_windows, max_age_s)
+        self.last: MeasuredMargin | None = None
+        self.last_direction = math.nan
+
+    def predicted(self, direction_from: float) -> float:
+        """The polar's U_cr (3D) for a wind from ``direction_from`` [rad] (inf: none below U_max) [m/s]."""
+        st = self.stage
+        beta = float(beta_G_from_meteo(direction_from, math.radians(float(st.layout.bridge.gs_azimuth_deg))))
+        b = (np.asarray(st.beta_G) + np.pi) % (2 * np.pi) - np.pi
+        o = np.argsort(b)
+        u = np.asarray(st.U_cr_3d)[o]
+        if not np.isfinite(u).any():
+            return math.inf
+        # nearest neighbours on the circle (an inf neighbour stays inf: no interpolation across "none")
+        bb = np.concatenate([b[o] - 2 * np.pi, b[o], b[o] + 2 * np.pi])
+        uu = np.concatenate([u, u, u])
+        k = int(np.searchsorted(bb, (beta + np.pi) % (2 * np.pi) - np.pi))
+        lo, hi = uu[k - 1], uu[k]
+        if not (math.isfinite(lo) and math.isfinite(hi)):
+            return math.inf
+        x = ((beta + np.pi) % (2 * np.pi) - np.pi - bb[k - 1]) / (bb[k] - bb[k - 1])
+        return float(lo + x * (hi - lo))
+
+    def add(self, doc) -> dict:
+        """One window document in; the measured margin of the sector now, as a report dict: ``level``
+        (OK/WARN), ``message``, ``usable`` and the :data:`MEASURED_FIELDS` values. ValueError (with the
+        reason) for a document that cannot be used (no wind tag, malformed)."""
+        w = WindowEstimate.from_dict(doc)
+        self.history.add(w)
+        d = w.direction_from
+        sector = (d, self.sector) if math.isfinite(d) else None
+        r = self.history.estimate(model_modes=self.modes, sector=sector, U_min=self.min_speed,
+                                  level=self.level)
+        self.last, self.last_direction = r, d
+        U_pred = self.predicted(d) if math.isfinite(d) else math.inf
+        out = {"usable": r.usable, "level": "OK", "windows": r.n_windows, "indicator": r.indicator}
+        where = f" (wind from {math.degrees(d) % 360:.0f} +- {math.degrees(self.sector):.0f} deg)" \
+            if math.isfinite(d) else ""
+        if not r.usable:
+            out["message"] = f"no measured margin{where}: {r.reason}"
+            return out
+        if math.isfinite(U_pred):
+            agree = U_pred * (1 + self.tol) >= r.U_lo and U_pred * (1 - self.tol) <= r.U_hi
+        else:
+            agree = False
+        out.update(U_cr_mps=r.U_cr, U_lo_mps=r.U_lo, U_hi_mps=r.U_hi,
+                   U_cr_predicted_mps=U_pred if math.isfinite(U_pred) else -1.0,
+                   U_data_max_mps=r.U_data_max, direction_from_deg=math.degrees(d) % 360 if math.isfinite(d)
+                   else -1.0, agree=1.0 if agree else 0.0)
+        text = (f"measured U_cr {r.U_cr:.1f} m/s [{r.U_lo:.1f}, {r.U_hi:.1f}] ({100 * r.level:.0f} %, "
+                f"{r.n_windows} windows up to {r.U_data_max:.1f} m/s){where}; predicted "
+                + (f"{U_pred:.1f} m/s" if math.isfinite(U_pred) else "none below the solver's limit"))
+        if agree:
+            out["message"] = text + ": they agree"
+        else:
+            out["level"] = "WARN"
+            out["message"] = text + (f": they disagree beyond their uncertainty (prediction "
+                                     f"+-{100 * self.tol:.0f} %)")
+        return out
+
+    def values(self) -> dict:
+        """The last measured numbers for the flutter status (``-1.0`` where unknown: never NaN)."""
+        r = self.last
+        ok = r is not None and r.usable
+        return {"measured_U_cr_mps": r.U_cr if ok else -1.0, "measured_U_lo_mps": r.U_lo if ok else -1.0,
+                "measured_U_hi_mps": r.U_hi if ok else -1.0,
+                "measured_windows": r.n_windows if r is not None else 0}
 
 
 def section_models(layout: Layout):
