@@ -34,6 +34,7 @@ from skewwind_ros.nodes.dds_profile import apply_loopback_profile
 from skewwind_ros.nodes.rosenv import process_domain_lease
 from skewwind_ros.nodes.supervisor import Supervisor, config_from_dict, feedback_pair_cpus
 from skewwind_ros.structure import load_bridge
+from skewwind_ros.structure.uncertainty import TARGET_REL_ERR, duration_for, std_rel_uncertainty
 from skewwind_ros.twin import RunRecord, Twin, build_layout, load_twin_config
 from skewwind_ros.twin.config import TwinConfig
 
@@ -229,17 +230,35 @@ def _num(v: str):
 
 
 # ----------------------------------------------------------------------------------------------- summary
-def summary(rec: RunRecord, cfg: TwinConfig) -> dict:
-    """Std and max response per sensor after spin-up, and the minimum flutter margin."""
+def summary(rec: RunRecord, cfg: TwinConfig, std_accuracy: float = TARGET_REL_ERR) -> dict:
+    """Std (with its statistical uncertainty) and max response per sensor after spin-up, and the minimum
+    flutter margin.
+
+    Each std comes with ``std_rel_err``, its relative 1-sigma statistical error from the record's own
+    periodogram (structure/uncertainty.py); ``std_accuracy`` is the accuracy asked for: ``record`` says how
+    many stds miss it and the duration the record would need.
+    """
     k0 = rec.n_spinup
     s = rec.sensors[k0:]
-    out = {"duration_s": float(s.shape[0] * cfg.dt), "spinup_s": cfg.spinup, "sensors": {}}
+    T = float(s.shape[0] * cfg.dt)
+    out = {"duration_s": T, "spinup_s": cfg.spinup, "sensors": {}}
+    worst, n_over, n_std = 0.0, 0, 0
     for j, (sid, kind) in enumerate(zip(rec.sensor_ids, rec.sensor_kinds)):
         x = s[:, j, :3] if kind == "accelerometer" else s[:, j, 3:6]
         unit = "m/s^2" if kind == "accelerometer" else "m"
+        sd = x.std(0)
+        e = std_rel_uncertainty(x)
         out["sensors"][sid] = {"kind": kind, "unit": unit, "frame": "bridge (Gs) x, y, z",
-                               "mean": x.mean(0).tolist(), "std": x.std(0).tolist(),
+                               "mean": x.mean(0).tolist(), "std": sd.tolist(),
+                               "std_rel_err": [None if not np.isfinite(v) else float(v) for v in e],
                                "max_abs": np.abs(x).max(0).tolist()}
+        live = np.isfinite(e) & (sd > 1e-9 * max(float(np.abs(sd).max()), 1e-300))
+        n_std += int(live.sum())
+        n_over += int((e[live] > std_accuracy).sum())
+        worst = max(worst, float(e[live].max()) if live.any() else 0.0)
+    out["record"] = {"std_accuracy": float(std_accuracy), "worst_std_rel_err": worst, "stds": n_std,
+                     "stds_over_accuracy": n_over, "too_short": n_over > 0,
+                     "needed_duration_s": float(duration_for(worst, T, std_accuracy)) if worst > 0 else T}
     t_spin = k0 * cfg.dt_ns
     m = [st for t, st in rec.flutter if t >= t_spin and isinstance(st.get("margin"), float)]
     if m:
@@ -267,13 +286,28 @@ def print_summary(sm: dict, cfg: TwinConfig, file=sys.stdout) -> None:
     p(f"   {sm['duration_s']:.0f} s analysed after a discarded {sm['spinup_s']:.0f} s spin-up")
     p("   NOTE: floating bridge - wave loads are NOT modelled (wind only).")
     p("")
-    p(f"   {'sensor':<6} {'kind':<14} {'std x':>10} {'std y':>10} {'std z':>10}   {'max|x|':>9} "
+    p(f"   {'sensor':<6} {'kind':<14} {'std x':>14} {'std y':>14} {'std z':>14}   {'max|x|':>9} "
       f"{'max|y|':>9} {'max|z|':>9}  unit (Gs axes)")
+
+    def pm(v, e):
+        return f"{v:8.4f}" + (f" ±{100 * e:3.0f}%" if e is not None else "      ")
+
     for sid, d in sm["sensors"].items():
-        sd, mx = d["std"], d["max_abs"]
-        p(f"   {sid:<6} {d['kind']:<14} {sd[0]:10.4f} {sd[1]:10.4f} {sd[2]:10.4f}   {mx[0]:9.4f} "
-          f"{mx[1]:9.4f} "
-          f"{mx[2]:9.4f}  {d['unit']}")
+        sd, mx, er = d["std"], d["max_abs"], d.get("std_rel_err", [None] * 3)
+        cols = " ".join(f"{pm(sd[i], er[i]):>14}" for i in range(3))
+        p(f"   {sid:<6} {d['kind']:<14} {cols}   {mx[0]:9.4f} {mx[1]:9.4f} {mx[2]:9.4f}  {d['unit']}")
+    r = sm.get("record")
+    if r:
+        p(f"   ± = 1-sigma statistical error of each std from the record's own spectrum (the std of a "
+          f"{sm['duration_s']:.0f} s record of a lightly damped bridge scatters from record to record)")
+        if r["too_short"]:
+            p(f"   RECORD TOO SHORT for the accuracy asked ({100 * r['std_accuracy']:.0f} %): "
+              f"{r['stds_over_accuracy']} of {r['stds']} stds miss it (worst "
+              f"±{100 * r['worst_std_rel_err']:.0f} %); about {r['needed_duration_s']:.0f} s of record would "
+              "meet it (--duration, --std-accuracy)")
+        else:
+            p(f"   every std within the accuracy asked ({100 * r['std_accuracy']:.0f} %; worst "
+              f"±{100 * r['worst_std_rel_err']:.1f} %)")
     for aid, d in sm["anemometers"].items():
         if d["mean_speed_mps"] is None:
             p(f"   {aid:<6} {'anemometer':<14} no samples received")
@@ -374,6 +408,9 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--timeout-s", type=positive_float, default=1800.0,
                     help="give up after this wall time [s]")
     ap.add_argument("--verbose", action="store_true", help="echo the node logs")
+    ap.add_argument("--std-accuracy", type=positive_float, default=TARGET_REL_ERR,
+                    help="relative 1-sigma statistical error asked of each std in the summary (default "
+                    f"{TARGET_REL_ERR}); the summary says when the record is too short for it")
     args = ap.parse_args(argv)
     if args.composed_alias:
         print("skewwind run: --composed is deprecated, use --in-process", file=sys.stderr)
@@ -417,7 +454,7 @@ def main(argv: list[str] | None = None) -> int:
         _write_cfg(cfg, eff)
         rec = _run_lockstep(cfg, str(eff), args, out)
     wall = time.monotonic() - t0
-    sm = summary(rec, cfg)
+    sm = summary(rec, cfg, args.std_accuracy)
     sm["wall_s"] = wall
     sm["real_time_factor"] = cfg.n_steps * cfg.dt / wall
     sm["mode"] = "in-process" if args.in_process else "lockstep, separate node processes"
