@@ -239,6 +239,14 @@ def buffeting_response_fd(modal, A_b_el, S_aa: np.ndarray | Callable, freqs_hz=N
     coupled = K_ae is not None or C_ae is not None or off_diag > 0
     hydro = include_hydro and modal.assembled is not None and bool(modal.assembled.freq_items)
     coupled = coupled or hydro
+    K_c, C_c = K0, C0  # constant self-excited terms are folded in once, not per chunk
+    if K_ae is not None and not callable(K_ae) and np.shape(K_ae) == (nm, nm):
+        K_c, K_ae = K0 + np.asarray(K_ae), None
+    if C_ae is not None and not callable(C_ae) and np.shape(C_ae) == (nm, nm):
+        C_c, C_ae = C0 + np.asarray(C_ae), None
+    active = None if Wt_const is None else [c for c in range(3) if np.any(Wt_const[c])]
+    if active is not None and len(active) < 3:  # a component that carries no load: no product for it
+        Wt_const = Wt_const[active]
     S_keep = np.empty((n_f, nm, nm), dtype=complex) if keep_spectra else None
     sens_S = None
     if sensors is not None and len(sensors):
@@ -251,10 +259,12 @@ def buffeting_response_fd(modal, A_b_el, S_aa: np.ndarray | Callable, freqs_hz=N
         fc = f[sl]
         S, blocks = _chunk_spectra(S_aa, sl, fc, n_el, S_layout)
         W = modal_buffeting_matrix(modal, A[sl]) if freq_dep_W else W_const  # ([nc,] nm, n_el, 3)
+        if blocks and active is not None and len(active) < 3:
+            S = S[:, active]
         SFF = _force_spectra(W, Wt_const, S, blocks, n_el)
         om = 2 * np.pi * fc
         if coupled:
-            Sqq, Re = _coupled_response(modal, K0, C0, K_ae, C_ae, hydro, sl, fc, SFF, S_keep is not None)
+            Sqq, Re = _coupled_response(modal, K_c, C_c, K_ae, C_ae, hydro, sl, fc, SFF, S_keep is not None)
         else:
             h = 1.0 / (-(om**2)[:, None] + 1j * om[:, None] * np.diag(C0) + np.diag(K0))  # (nc, nm)
             Sqq = np.conj(h)[:, :, None] * SFF * h[:, None, :]
@@ -371,6 +381,8 @@ def _chunk_spectra(S_aa, sl: slice, fc: np.ndarray, n_el: int, S_layout: str) ->
                          f"(n_f, {3 * n_el}, {3 * n_el}) for a chunk of {nc} frequencies, got {S.shape}")
     if not np.all(np.isfinite(S)):
         raise ValueError(f"S_aa: NaN/inf at frequencies {fc[~np.isfinite(S).reshape(nc, -1).all(1)][:3]}")
+    if np.iscomplexobj(S) and not np.any(S.imag):  # no quad-spectra: real arithmetic (half the flops)
+        S = S.real
     return S, blocks
 
 
@@ -391,7 +403,12 @@ def _coupled_response(modal, K0, C0, K_ae, C_ae, hydro: bool, sl: slice, fc: np.
     the modes); returns (S_qq or None when not ``keep`` and S_FF is real, Re S_qq)."""
     nm = K0.shape[0]
     om = 2 * np.pi * fc
-    Z = (-(om**2)[:, None, None] * np.eye(nm) + 1j * om[:, None, None] * C0 + K0).astype(complex)
+    Z = np.empty((fc.size, nm, nm), dtype=complex)
+    Z.real = np.real(K0)
+    Z.real[:, np.arange(nm), np.arange(nm)] -= (om**2)[:, None]
+    Z.imag = om[:, None, None] * np.real(C0)
+    if np.iscomplexobj(K0) or np.iscomplexobj(C0):  # complex constant self-excited terms
+        Z += 1j * np.imag(K0) - om[:, None, None] * np.imag(C0)
     if hydro:
         dM, dC = modal.hydro(fc)
         Z += -(om**2)[:, None, None] * dM + 1j * om[:, None, None] * dC

@@ -29,6 +29,7 @@ For the angular frequency use ``S(omega) = S(f) / (2 pi)``. Because the componen
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import lru_cache
 
 import numpy as np
 
@@ -128,10 +129,22 @@ class CoherenceModel:
         return np.exp(-2j * np.pi * f[:, None] * self.xi[None, :] / self.U_q)
 
 
-def _setup(points: np.ndarray, storm: Storm) -> tuple[MeanWind, CoherenceModel]:
-    p = check_points(points)
+@lru_cache(maxsize=8)
+def _cached_setup(key: bytes, shape: tuple[int, ...], storm: Storm) -> tuple[MeanWind, CoherenceModel]:
+    p = np.frombuffer(key, dtype=float).reshape(shape)
     mean = mean_wind(p, storm)
     return mean, CoherenceModel.build(p, mean, storm)
+
+
+def _setup(points: np.ndarray, storm: Storm) -> tuple[MeanWind, CoherenceModel]:
+    """Mean wind and coherence set-up of ``points`` (cached: a caller asking chunk by chunk of frequencies,
+    e.g. the FD solver with a callable S_aa, builds it once, not per chunk)."""
+    p = np.ascontiguousarray(check_points(points), dtype=float)
+    try:
+        return _cached_setup(p.tobytes(), p.shape, storm)
+    except TypeError:  # an unhashable storm (a mutable field): no cache
+        mean = mean_wind(p, storm)
+        return mean, CoherenceModel.build(p, mean, storm)
 
 
 def cross_spectral_blocks(freqs: np.ndarray, points: np.ndarray, storm: Storm) -> np.ndarray:
