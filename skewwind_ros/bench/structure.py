@@ -10,6 +10,10 @@ FD: the default bridge, 100 modes, 3D buffeting (theory ``element_matrices_3d`` 
 136-141 (P_b^G 6N x 3N, S_aa 3N x 3N, S_DeltaDelta 6N x 6N per frequency) in the same run. S_aa: Kaimal-type
 spectra with Davenport coherence generated here (real, u, v, w uncorrelated), identical for both.
 
+The linear grids here compare speed at identical work; they are not converged (sigma_y 1.14 m at 128 linear
+frequencies against the converged 1.968 m): ``skewwind bench fd`` measures the converged grid
+(structure/grid.py) against them.
+
 Timings on a shared 2-core machine are noisy: medians of repeats are printed, and the ratios are the claim.
 """
 
@@ -64,13 +68,22 @@ def _wind_matrices(modal):
 def _saa_factory(br, sigma=(3.0, 2.4, 1.5), Lx=(150.0, 50.0, 15.0), C=(10.0, 6.5, 3.0)):
     """S_aa(f) blocks (n_f, 3, n_el, n_el): Kaimal-type auto-spectra, Davenport coherence exp(-C f d / U)."""
     d = np.linalg.norm(br.mid[:, None, :] - br.mid[None, :, :], axis=-1)
+    # a uniformly divided girder has ~n_el distinct separations: exp on those, then a gather (the set-up
+    # once, not per call; separations rounded to 1 um change the coherence by < 1e-9)
+    du, inv = np.unique(np.round(d, 6), return_inverse=True)
+    inv = inv.reshape(-1)
+    buf = {}
 
     def S(f):
-        out = np.empty((f.size, 3, br.n_el, br.n_el))
+        # one output buffer per chunk size, reused (the FD solver consumes each chunk before asking for the
+        # next; a fresh 30 MB array per chunk costs more in page faults than the spectra themselves)
+        out = buf.get(f.size)
+        if out is None:
+            out = buf[f.size] = np.empty((f.size, 3, br.n_el, br.n_el))
         for c in range(3):
             Sa = sigma[c] ** 2 * 4 * Lx[c] / U_MEAN / (1 + 6 * f * Lx[c] / U_MEAN) ** (5 / 3)
-            np.exp(-(C[c] / U_MEAN) * f[:, None, None] * d[None], out=out[:, c])
-            out[:, c] *= Sa[:, None, None]
+            coh = np.exp(-(C[c] / U_MEAN) * f[:, None] * du[None]) * Sa[:, None]  # (n_f, n_distinct)
+            np.take(coh, inv, axis=1, out=out[:, c].reshape(f.size, -1))
         return out
 
     return S
@@ -158,6 +171,7 @@ def bench_fd(modal, n_freqs: list[int], naive_freqs: int, repeat: int) -> None:
           f"{peak / 2**20:6.1f} MiB (per-frequency 6N x 6N products, not stored)")
     print(f"  fast vs naive at n_f = {nf}: wall x{t_naive / t_fast:.0f}, CPU x{c_naive / c_fast:.0f}; "
           f"max relative difference of the nodal std {diff:.1e}")
+    print("  (linear grids: same work for both, not converged; the converged grid: skewwind bench fd)")
 
 
 def _step_rate(integ, F: np.ndarray, n_steps: int, repeat: int) -> tuple[float, float]:
