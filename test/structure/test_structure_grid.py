@@ -125,3 +125,36 @@ def test_grid_bad_input():
         response_grid(mm, np.zeros((3, 3)))
     with pytest.raises(ValueError, match="K_ae"):
         response_grid(mm, lambda f: np.zeros((1, 2, 2)))
+
+
+def test_frequency_dependent_self_excited_terms_shift_the_grid():
+    """A stiffness that grows with frequency, K(f) = kappa f (heave mode): the grid's peak is the
+    self-consistent root of (2 pi f)^2 = w0^2 + kappa f, and the FD std with the callable equals the one with
+    the constant matrix evaluated at the chunk frequencies."""
+    mm = modal_model("section_2dof")
+    w0 = mm.omega[0]
+    kappa = 0.6 * w0**2 / mm.freqs_hz[0]  # +60 % stiffness at the structural frequency
+
+    def K_of_f(f):
+        K = np.zeros((f.size, 2, 2))
+        K[:, 0, 0] = kappa * f
+        return K
+
+    f_d, _ = in_wind_modes(mm, K_of_f)
+    # self-consistent root (damping 0.5 %: the damped frequency is within 1e-5 of the undamped one)
+    f_root = (kappa + np.sqrt(kappa**2 + 16 * np.pi**2 * w0**2)) / (8 * np.pi**2)
+    np.testing.assert_allclose(f_d[0], f_root, rtol=2e-3)
+    assert abs(f_d[0] - mm.freqs_hz[0]) > 10 * mm.zeta[0] * f_root  # far outside the structural peak
+    g = response_grid(mm, K_of_f)
+    np.testing.assert_allclose(g.peaks_hz[0], f_root, rtol=2e-3)
+    A = np.zeros((1, 6, 3))
+    A[0, 2, 2] = 1.0e4
+    S = lambda f: np.full((f.size, 3, 1, 1), 0.7)  # noqa: E731
+    r1 = buffeting_response_fd(mm, A, S, g, K_ae=K_of_f)
+    r2 = buffeting_response_fd(mm, A, S, g, K_ae=K_of_f(g.freqs_hz))
+    np.testing.assert_allclose(r1.cov_q, r2.cov_q, rtol=1e-12)
+    f_lin = np.linspace(0.0, g.f_max, 40001)  # spacing < 1/20 of the half-width
+    ref = buffeting_response_fd(mm, A, S(f_lin), f_lin, K_ae=K_of_f(f_lin))
+    err = abs(r1.std_nodes[0, 2] / ref.std_nodes[0, 2] - 1)
+    assert err < 0.01
+    assert r1.convergence.std_rel_err[0, 2] >= err / 2
