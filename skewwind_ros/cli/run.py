@@ -34,7 +34,7 @@ from skewwind_ros.nodes.dds_profile import apply_loopback_profile
 from skewwind_ros.nodes.rosenv import process_domain_lease
 from skewwind_ros.nodes.supervisor import Supervisor, config_from_dict, feedback_pair_cpus
 from skewwind_ros.structure import load_bridge
-from skewwind_ros.structure.uncertainty import TARGET_REL_ERR, duration_for, std_rel_uncertainty
+from skewwind_ros.structure.uncertainty import TARGET_REL_ERR, duration_for, std_uncertainty
 from skewwind_ros.twin import RunRecord, Twin, build_layout, load_twin_config
 from skewwind_ros.twin.config import TwinConfig
 
@@ -242,22 +242,24 @@ def summary(rec: RunRecord, cfg: TwinConfig, std_accuracy: float = TARGET_REL_ER
     s = rec.sensors[k0:]
     T = float(s.shape[0] * cfg.dt)
     out = {"duration_s": T, "spinup_s": cfg.spinup, "sensors": {}}
-    worst, n_over, n_std = 0.0, 0, 0
+    worst, n_over, n_std, n_lower = 0.0, 0, 0, 0
     for j, (sid, kind) in enumerate(zip(rec.sensor_ids, rec.sensor_kinds)):
         x = s[:, j, :3] if kind == "accelerometer" else s[:, j, 3:6]
         unit = "m/s^2" if kind == "accelerometer" else "m"
         sd = x.std(0)
-        e = std_rel_uncertainty(x)
+        e, lower = std_uncertainty(x)
         out["sensors"][sid] = {"kind": kind, "unit": unit, "frame": "bridge (Gs) x, y, z",
                                "mean": x.mean(0).tolist(), "std": sd.tolist(),
                                "std_rel_err": [None if not np.isfinite(v) else float(v) for v in e],
+                               "std_rel_err_is_lower_bound": lower.tolist(),
                                "max_abs": np.abs(x).max(0).tolist()}
         live = np.isfinite(e) & (sd > 1e-9 * max(float(np.abs(sd).max()), 1e-300))
         n_std += int(live.sum())
         n_over += int((e[live] > std_accuracy).sum())
+        n_lower += int(lower[live].sum())
         worst = max(worst, float(e[live].max()) if live.any() else 0.0)
     out["record"] = {"std_accuracy": float(std_accuracy), "worst_std_rel_err": worst, "stds": n_std,
-                     "stds_over_accuracy": n_over, "too_short": n_over > 0,
+                     "stds_over_accuracy": n_over, "too_short": n_over > 0, "lower_bounds": n_lower,
                      "needed_duration_s": float(duration_for(worst, T, std_accuracy)) if worst > 0 else T}
     t_spin = k0 * cfg.dt_ns
     m = [st for t, st in rec.flutter if t >= t_spin and isinstance(st.get("margin"), float)]
@@ -289,22 +291,27 @@ def print_summary(sm: dict, cfg: TwinConfig, file=sys.stdout) -> None:
     p(f"   {'sensor':<6} {'kind':<14} {'std x':>14} {'std y':>14} {'std z':>14}   {'max|x|':>9} "
       f"{'max|y|':>9} {'max|z|':>9}  unit (Gs axes)")
 
-    def pm(v, e):
-        return f"{v:8.4f}" + (f" ±{100 * e:3.0f}%" if e is not None else "      ")
+    def pm(v, e, lo):
+        return f"{v:8.4f}" + (f" {'≥' if lo else '±'}{100 * e:3.0f}%" if e is not None else "      ")
 
     for sid, d in sm["sensors"].items():
         sd, mx, er = d["std"], d["max_abs"], d.get("std_rel_err", [None] * 3)
-        cols = " ".join(f"{pm(sd[i], er[i]):>14}" for i in range(3))
+        lo = d.get("std_rel_err_is_lower_bound", [False] * 3)
+        cols = " ".join(f"{pm(sd[i], er[i], lo[i]):>14}" for i in range(3))
         p(f"   {sid:<6} {d['kind']:<14} {cols}   {mx[0]:9.4f} {mx[1]:9.4f} {mx[2]:9.4f}  {d['unit']}")
     r = sm.get("record")
     if r:
         p(f"   ± = 1-sigma statistical error of each std from the record's own spectrum (the std of a "
           f"{sm['duration_s']:.0f} s record of a lightly damped bridge scatters from record to record)")
+        if r.get("lower_bounds"):
+            p(f"   ≥ = lower bound: {r['lower_bounds']} stds are dominated by a peak narrower than the "
+              "record resolves (record shorter than the mode's correlation time); their true error is larger")
         if r["too_short"]:
+            at_least = "at least " if r.get("lower_bounds") else "about "
             p(f"   RECORD TOO SHORT for the accuracy asked ({100 * r['std_accuracy']:.0f} %): "
               f"{r['stds_over_accuracy']} of {r['stds']} stds miss it (worst "
-              f"±{100 * r['worst_std_rel_err']:.0f} %); about {r['needed_duration_s']:.0f} s of record would "
-              "meet it (--duration, --std-accuracy)")
+              f"±{100 * r['worst_std_rel_err']:.0f} %); {at_least}{r['needed_duration_s']:.0f} s of record "
+              "would meet it (--duration, --std-accuracy)")
         else:
             p(f"   every std within the accuracy asked ({100 * r['std_accuracy']:.0f} %; worst "
               f"±{100 * r['worst_std_rel_err']:.1f} %)")

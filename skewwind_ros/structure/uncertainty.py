@@ -17,6 +17,12 @@ Estimate from the record itself: the periodogram ``P_k`` of the whole record (bi
     var(s) / s^2 ~ sum_k p_k^2 / (8 s^4)
 
 independent of the sample rate, no tuning (segment length, window) and no model of the spectrum.
+
+Limit: a peak narrower than one bin (a record shorter than the correlation time ``1 / (2 pi zeta f_r)`` of its
+dominant mode) puts its variance into one or two bins, and the estimate saturates near ``sqrt(1/8) = 35 %``
+while the true error is larger: :func:`std_uncertainty` flags a std as a lower bound when three adjacent bins
+hold more than ``UNRESOLVED_FRACTION`` of the variance (on AR(1) records the estimate is then 15-50 % low;
+at 0.3 it is 8 % low).
 """
 
 from __future__ import annotations
@@ -25,6 +31,8 @@ import numpy as np
 
 #: default accuracy asked of a std: 1-sigma relative statistical error [-]
 TARGET_REL_ERR = 0.10
+#: three adjacent periodogram bins holding more than this fraction of the variance: the peak is not resolved
+UNRESOLVED_FRACTION = 0.5
 
 
 def std_rel_uncertainty(x, axis: int = 0) -> np.ndarray:
@@ -40,11 +48,18 @@ def std_rel_uncertainty(x, axis: int = 0) -> np.ndarray:
     ndarray of the other axes' shape: ``std(s) / s`` [-]; NaN where the record is constant or has fewer
     than 4 samples or non-finite values.
     """
+    return std_uncertainty(x, axis)[0]
+
+
+def std_uncertainty(x, axis: int = 0) -> tuple[np.ndarray, np.ndarray]:
+    """(:func:`std_rel_uncertainty`, lower_bound): ``lower_bound`` is True where three adjacent periodogram
+    bins hold more than ``UNRESOLVED_FRACTION`` of the variance (the record is too short to resolve its
+    dominant peak, and the true error is larger than the estimate)."""
     a = np.moveaxis(np.asarray(x, dtype=float), axis, 0)
     n = a.shape[0]
     out = np.full(a.shape[1:], np.nan)
     if n < 4:
-        return out
+        return out, np.zeros(out.shape, dtype=bool)
     ok = np.all(np.isfinite(a), axis=0)
     a = np.where(ok, a, 0.0)
     a = a - a.mean(axis=0)
@@ -54,7 +69,10 @@ def std_rel_uncertainty(x, axis: int = 0) -> np.ndarray:
     var = p.sum(axis=0)  # = mean(a^2) (Parseval)
     with np.errstate(divide="ignore", invalid="ignore"):
         e = np.sqrt((p**2).sum(axis=0) / 8.0) / var
-    return np.where(ok & (var > 0), e, out)
+        c = np.cumsum(p, axis=0)
+        three = np.concatenate([c[2:3], c[3:] - c[:-3]]) if c.shape[0] > 3 else c[-1:]
+        lower = ok & (var > 0) & (three.max(axis=0) > UNRESOLVED_FRACTION * var)
+    return np.where(ok & (var > 0), e, out), lower
 
 
 def duration_for(rel_err, duration_s: float, target: float = TARGET_REL_ERR):

@@ -8,7 +8,7 @@ import numpy as np
 from scipy.signal import lfilter
 
 from skewwind_ros.cli.run import print_summary, summary
-from skewwind_ros.structure.uncertainty import duration_for, std_rel_uncertainty
+from skewwind_ros.structure.uncertainty import duration_for, std_rel_uncertainty, std_uncertainty
 from skewwind_ros.twin import RunRecord, load_twin_config
 
 
@@ -46,6 +46,19 @@ def test_uncertainty_shapes_and_bad_records():
     np.testing.assert_allclose(duration_for(0.2, 600.0, 0.1), 2400.0)
 
 
+def test_unresolved_peak_is_a_lower_bound():
+    """A record 5x shorter than its correlation time: the estimate saturates (~35 %) below the true scatter,
+    and says so; a resolved record is not flagged."""
+    a, n = 0.9998, 1000  # correlation time 5000 samples
+    x = _ar1(a, n, 300, seed=9)
+    e, lower = std_uncertainty(x)
+    s = x.std(axis=0)
+    assert np.mean(lower) > 0.9
+    assert np.median(e) < s.std() / s.mean()  # the true scatter of the std is larger
+    e2, lower2 = std_uncertainty(_ar1(0.98, 4000, 50, seed=10))
+    assert not lower2.any()
+
+
 def test_run_summary_reports_std_uncertainty_and_short_record():
     cfg = load_twin_config(None)
     n, k0 = 4000, 100
@@ -64,6 +77,9 @@ def test_run_summary_reports_std_uncertainty_and_short_record():
     r = sm["record"]
     assert r["too_short"] and r["stds_over_accuracy"] == 3 and r["stds"] == 6
     assert r["needed_duration_s"] > sm["duration_s"]
+    flags_a = sm["sensors"]["A1"]["std_rel_err_is_lower_bound"]
+    flags_g = sm["sensors"]["G1"]["std_rel_err_is_lower_bound"]
+    assert r["lower_bounds"] == sum(flags_g) and not any(flags_a)
     buf = io.StringIO()
     print_summary(sm, cfg, file=buf)
     text = buf.getvalue()
