@@ -11,6 +11,12 @@
    and a full eigen-solution at every speed, linear interpolation of the first damping sign change).
 3. 72-direction sweep of the default bridge (24 modes selected by kind), 3D and 2D approaches:
    ``direction_sweep`` against the straightforward scan of (2), timed on a subset of directions.
+4. IABSE TG3.1 step 2a (12 modes, BB3 derivative table; ``../shared/data/iabse-2a``, skipped without it):
+   ``critical_speed_bridge`` against the same solver with the issue-16 speed-ups off (a full eigen-solution
+   at every p-k iteration, the 18-derivative basis rebuilt per call) and against the peer code wawi 0.0.19
+   (``itflutter_cont_naive`` on the same modes and derivatives, run in its own interpreter: wawi needs
+   numpy < 2.4; ``--wawi-python PY`` uses an interpreter that has it, ``--wawi-venv DIR`` creates one there
+   with pip, about 3 min and 1.4 GB once; without either the wawi column is left out and says so).
 
 All runs use one BLAS thread (threadpoolctl) because the machine is shared: timings are noisy, the ratios
 and the agreement of the results are the claims. Medians of repeats are printed.
@@ -19,12 +25,20 @@ and the agreement of the results are the claims. Medians of repeats are printed.
 from __future__ import annotations
 
 import argparse
+import json
+import os
+from pathlib import Path
+import subprocess
+import sys
 import time
 
 import numpy as np
 
 from skewwind_ros import theory
+from skewwind_ros.bench import iabse
 from skewwind_ros.flutter import FlatPlateDerivatives
+from skewwind_ros.flutter import bridge as bridge_mod
+from skewwind_ros.flutter import pk as pk_mod
 from skewwind_ros.flutter.bridge import (
     DerivativeSE,
     ModalData,
@@ -295,9 +309,111 @@ def _case_sweep(br, coeffs, normal, quick: bool, rho: float) -> None:
     )
 
 
+#: The peer code's flutter solve of the step-2a case, in wawi's own interpreter: argv = case.json, repeats.
+#: Derivatives: the case's table with the file's own flips (wawi's convention), linear in v = U/(omega B),
+#: quasi-steady beyond the table (what the wawi tests' pickled functions do inside their range).
+_WAWI_SCRIPT = r"""
+import json, sys, time
+import numpy as np
+from wawi.wind import itflutter_cont_naive
+d = json.load(open(sys.argv[1]))["step_2a"]
+st, ad = d["structure"], d["aerodynamic_derivatives"]
+m, k = np.array(st["modal_mass"]), np.array(st["modal_stiffness"])
+Ms, Ks, Cs = np.diag(m), np.diag(k), np.diag(2 * st["zeta"] * np.sqrt(k * m))
+phi, x = np.array(st["phi_full_426x12"]), np.array(st["node_matrix_[id,x,y,z]"])[:, 1]
+v, flip = np.array(ad["v_grid"]), set(ad["sign_flip_applied_in_test"])
+def fun(n):
+    y = (-1.0 if n in flip else 1.0) * np.array(ad["values_raw"][n])
+    p = 1 if n[1] in "125" else 2
+    return lambda vv: float(np.interp(vv, v, y)) if vv <= v[-1] else float(y[-1] * (vv / v[-1]) ** p)
+ads = {n: fun(n) for n in ad["values_raw"]}
+ts = []
+for _ in range(int(sys.argv[2])):
+    c0, t0 = time.process_time(), time.perf_counter()
+    res = itflutter_cont_naive(Ms, Cs, Ks, phi, x, ads, float(d["section"]["B"]), V=0.1,
+                               rho=float(d["wind"]["rho_kg_m3"]), dV=5, overshoot_factor=0.5, itmax={},
+                               tol={}, print_progress=False)
+    ts.append((time.perf_counter() - t0, time.process_time() - c0))
+print(json.dumps({"U_cr": float(res["V"][-1]), "wall": [t[0] for t in ts], "cpu": [t[1] for t in ts]}))
+"""
+
+
+def _wawi_python(a) -> tuple[str | None, str]:
+    """The interpreter with wawi, and a note: ``--wawi-python``, ``--wawi-venv`` (created if missing) or
+    ``SKEWWIND_WAWI_PYTHON``; None when none is given."""
+    if a.wawi_python:
+        return a.wawi_python, "given"
+    if a.wawi_venv:
+        py = Path(a.wawi_venv) / "bin" / "python"
+        if not py.exists():
+            print(f"    creating the wawi venv in {a.wawi_venv} (pip install wawi==0.0.19 'numpy<2.4' dill)",
+                  flush=True)
+            subprocess.run([sys.executable, "-m", "venv", a.wawi_venv], check=True)
+            subprocess.run([str(py), "-m", "pip", "install", "-q", "wawi==0.0.19", "numpy<2.4", "dill"],
+                           check=True)
+        return str(py), "venv"
+    env = os.environ.get("SKEWWIND_WAWI_PYTHON")
+    return (env, "SKEWWIND_WAWI_PYTHON") if env else (None, "not requested")
+
+
+def _run_wawi(py: str, rep: int) -> dict | None:
+    env = dict(os.environ, OMP_NUM_THREADS="1", OPENBLAS_NUM_THREADS="1", MKL_NUM_THREADS="1")
+    try:
+        out = subprocess.run([py, "-c", _WAWI_SCRIPT, str(iabse.CASE_FILE), str(rep)], capture_output=True,
+                             text=True, timeout=600, env=env, check=True)
+        return json.loads(out.stdout.strip().splitlines()[-1])
+    except (OSError, subprocess.SubprocessError, ValueError, IndexError) as exc:
+        print(f"    wawi run failed: {exc}")
+        return None
+
+
+def _case_iabse(rep: int, a) -> None:
+    """[4] IABSE step 2a: the solver now, with the issue-16 speed-ups off, and wawi."""
+    print("\n[4] IABSE TG3.1 step 2a (12 modes, BB3 table), multimode flutter, p-k")
+    if not iabse.case_available():
+        print(f"    skipped: {iabse.CASE_FILE} not found")
+        return
+    c = iabse.build()
+    md, se = c.modal_data(), c.self_excited()
+    critical_speed_bridge(md, se, U_max=150.0)  # the 18-derivative basis, once (cached afterwards)
+    t_now, r = _median(lambda: critical_speed_bridge(md, se, U_max=150.0), rep)
+    c_now = CPU["last"]
+
+    def previous():
+        bridge_mod._BASIS_CACHE.clear()
+        return critical_speed_bridge(md, se, U_max=150.0)
+
+    pk_mod._NEWTON = False
+    try:
+        t_old, r_old = _median(previous, rep)
+    finally:
+        pk_mod._NEWTON = True
+    c_old = CPU["last"]
+    print(f"    now   critical_speed_bridge : U_cr = {r.U_cr:8.3f} m/s  f_cr = {r.f_cr:.4f} Hz  median "
+          f"{1e3 * t_now:7.1f} ms wall, {1e3 * c_now:6.1f} ms CPU   (benchmark U_cr 69.8 m/s; target 30 ms)")
+    print(f"    speed-ups off (full eig)    : U_cr = {r_old.U_cr:8.3f} m/s  f_cr = {r_old.f_cr:.4f} Hz  "
+          f"median {1e3 * t_old:7.1f} ms wall, {1e3 * c_old:6.1f} ms CPU   ratio {c_old / c_now:5.1f} (CPU)")
+    py, how = _wawi_python(a)
+    if py is None:
+        print("    wawi 0.0.19: not run (pass --wawi-python PY or --wawi-venv DIR; needs numpy < 2.4)")
+        return
+    w = _run_wawi(py, max(1, rep // 2))
+    if w is None:
+        return
+    wc, ww = float(np.median(w["cpu"])), float(np.median(w["wall"]))
+    print(f"    wawi itflutter_cont_naive   : U_cr = {w['U_cr']:8.3f} m/s                  median "
+          f"{1e3 * ww:7.1f} ms wall, {1e3 * wc:6.1f} ms CPU   ratio wawi / now {wc / c_now:5.1f} (CPU), "
+          f"{ww / t_now:5.1f} (wall)  [{how}]")
+    print("    (wawi: linear table interpolation, dV = 5 m/s steps with overshoot halving, tol 1e-3 m/s; "
+          "now: PCHIP of K X1 / K^2 X3, U_cr to 1e-8)")
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog="skewwind bench flutter", description=__doc__)
     ap.add_argument("--quick", action="store_true", help="coarser baselines and fewer repeats")
+    ap.add_argument("--wawi-python", help="a Python interpreter with wawi 0.0.19 (numpy < 2.4) for row [4]")
+    ap.add_argument("--wawi-venv", help="a directory for a wawi venv (created with pip if missing)")
+    ap.add_argument("--only-iabse", action="store_true", help="run only row [4]")
     a = ap.parse_args(argv)
     try:
         # lazy: optional dependency (ImportError below)
@@ -310,9 +426,11 @@ def main(argv: list[str] | None = None) -> int:
         print("BLAS threads: library default (threadpoolctl not installed)")
     rep = 3 if a.quick else 7
     rho = 1.25
-    _case_suspension(rep, a.quick, rho)
-    br, coeffs, normal = _case_floating(rep, a.quick, rho)
-    _case_sweep(br, coeffs, normal, a.quick, rho)
+    if not a.only_iabse:
+        _case_suspension(rep, a.quick, rho)
+        br, coeffs, normal = _case_floating(rep, a.quick, rho)
+        _case_sweep(br, coeffs, normal, a.quick, rho)
+    _case_iabse(rep, a)
     del limiter
     return 0
 
