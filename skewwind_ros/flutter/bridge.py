@@ -353,8 +353,12 @@ def critical_speed_fast(
     M, K0, C0 = np.diag(m), np.diag(m * modal.omega**2), np.diag(2 * modal.zeta * m * modal.omega)
     w_min = float(modal.omega.min())
 
+    last = {}
+
     def zmin(lam):
         s = np.linalg.eigvals(_companion(M, C0, K0, K1, C1, lam))
+        last.clear()
+        last[lam] = s
         osc = s[s.imag > 1e-3 * w_min]
         z = -osc.real / np.abs(osc)
         i = int(np.argmin(z))
@@ -389,17 +393,17 @@ def critical_speed_fast(
         res.status = "unstable at U_min"
         res.diagnostics.append(f"least-damped mode already unstable at lambda={lams[0]:.4g}")
         return res
+    # the scan evaluated both ends of the bracket already: Brent gets those values back, not two new
+    # eigen-solutions (the same numbers, bit for bit)
+    known = {float(lams[k_hit - 1]): zs[k_hit - 1] + 1e-9, float(lams[k_hit]): zs[k_hit] + 1e-9}
     lam_cr = optimize.brentq(
-        lambda x: zmin(x)[0] + 1e-9, lams[k_hit - 1], lams[k_hit], xtol=xtol * lams[k_hit]
+        lambda x: known[x] if x in known else zmin(x)[0] + 1e-9, lams[k_hit - 1], lams[k_hit],
+        xtol=xtol * lams[k_hit]
     )
-    s, X = np.linalg.eig(_companion(M, C0, K0, K1, C1, lam_cr))
-    osc = np.flatnonzero(s.imag > 1e-3 * w_min)
-    i = osc[np.argmin(-s[osc].real / np.abs(s[osc]))]
-    q = X[: modal.n_modes, i]
-    q = q / q[np.argmax(np.abs(q))]
+    s, q = _critical_pair(_companion(M, C0, K0, K1, C1, lam_cr), last.get(lam_cr), w_min, modal.n_modes)
     e = np.abs(q) ** 2 * m * modal.omega**2
-    res.U_cr, res.f_cr = lam_cr * Upk, float(s[i].imag / (2 * np.pi))
-    res.K_cr = float(np.mean(getattr(se, "B", 1.0)) * s[i].imag / (lam_cr * Upk))
+    res.U_cr, res.f_cr = lam_cr * Upk, float(s.imag / (2 * np.pi))
+    res.K_cr = float(np.mean(getattr(se, "B", 1.0)) * s.imag / (lam_cr * Upk))
     res.mode, res.found, res.critical_mode = q, True, int(np.argmax(e))
     res.extra.update(
         lambda_cr=lam_cr, participation=e / e.sum(), shape=np.einsum("eim,m->ei", modal.phi_mid, q)
@@ -407,6 +411,32 @@ def critical_speed_fast(
     res.kind = _bridge_kind(e / e.sum(), modal.kinds)
     res.status = "divergence first" if np.isfinite(res.U_div) and res.U_div < res.U_cr else "flutter"
     return res
+
+
+def _critical_pair(A: np.ndarray, s_all, w_min: float, n: int):
+    """The least-damped oscillatory eigenvalue of the companion matrix A and its displacement eigenvector
+    (largest component 1). ``s_all``: A's eigenvalues if known (the last root-finding step); the vector
+    comes from two steps of inverse iteration at that eigenvalue (one complex LU) instead of a full
+    eigen-decomposition with vectors."""
+    if s_all is None:
+        s_all = np.linalg.eigvals(A)
+    osc = np.flatnonzero(s_all.imag > 1e-3 * w_min)
+    s = s_all[osc[np.argmin(-s_all[osc].real / np.abs(s_all[osc]))]]
+    try:
+        v = np.ones(A.shape[0], complex)
+        Ash = A - (s * (1 + 1e-12)) * np.eye(A.shape[0])
+        for _ in range(2):
+            v = np.linalg.solve(Ash, v)
+            v = v / np.linalg.norm(v)
+        ok = np.linalg.norm(A @ v - s * v) <= 1e-8 * np.linalg.norm(A, 1)
+    except np.linalg.LinAlgError:
+        ok = False
+    if not ok:
+        ss, X = np.linalg.eig(A)
+        j = int(np.argmin(np.abs(ss - s)))
+        s, v = ss[j], X[:, j]
+    q = v[:n]
+    return s, q / q[np.argmax(np.abs(q))]
 
 
 def select_modes(
