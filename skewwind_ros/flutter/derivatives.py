@@ -144,8 +144,12 @@ def stacked_derivatives(derivs, K: ArrayLike) -> np.ndarray:
     if fast is not None:
         return fast(K)
     d = derivs(K)
-    Ka = np.asarray(K, float)
-    return np.stack([np.broadcast_to(np.asarray(d.get(n, 0.0), float), Ka.shape) for n in NAMES], axis=-1)
+    out = np.zeros((*np.shape(K), len(NAMES)))
+    for i, n in enumerate(NAMES):
+        v = d.get(n)
+        if v is not None:
+            out[..., i] = v
+    return out
 
 
 class Derivatives:
