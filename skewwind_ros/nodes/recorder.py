@@ -90,6 +90,9 @@ class Recorder(Node):
         d = parameters.declare
         stamp = _dt.datetime.now(_dt.timezone.utc).strftime("%Y_%m_%d-%H_%M_%S")
         self.output = d(self, "output", f"skewwind_{stamp}", "bag folder to create", read_only=True)
+        overwrite = d(self, "overwrite", False, "replace the bag in a non-empty output folder (its *.mcap "
+                      "and metadata.yaml; rosbag2 has no such option: it refuses an existing folder)",
+                      read_only=True)
         self.topic_names = list(d(self, "topics", [""], "exact topic names to record ('' = none)",
                                   read_only=True))
         self.regex = d(self, "regex", "",
@@ -140,8 +143,11 @@ class Recorder(Node):
                                     chunk_interval_s=interval,
                                     split_size=int(split_mb * 1e6) if split_mb > 0 else None,
                                     split_duration_s=split_s if split_s > 0 else None, metadata=prov,
-                                    fsync=fsync, flush_log_s=min(interval, 0.25))
-        except (FileExistsError, OSError) as exc:
+                                    fsync=fsync, flush_log_s=min(interval, 0.25), overwrite=overwrite)
+        except FileExistsError as exc:
+            raise ValueError(f"recorder: parameter 'output': bag folder {self.output} is not empty; choose "
+                             "another output or set overwrite:=true (skewwind record --overwrite)") from exc
+        except OSError as exc:
             raise ValueError(f"recorder: parameter 'output': {exc}") from exc
         self.health = Health(self)
         self.subs: dict[str, object] = {}

@@ -24,7 +24,13 @@ Modes (parameter ``mode``):
     time) is reported on ``/diagnostics`` as a gap, and replay goes on.
 
 Selection: ``start_offset_s`` / ``end_time_s`` (seconds from the bag's first message), ``topics`` (exact
-names) and ``topics_regex``, ``remap`` (``["/from:=/to", ...]``), ``loop``. ``restamp_to_s`` shifts the
+names) and ``topics_regex``, ``exclude_regex``, ``remap`` (``["/from:=/to", ...]``), ``loop``.
+
+Playback control (rosbag2's ``--delay``, ``--start-paused`` and pause/resume): ``delay_s`` waits that long
+(wall time) before every pass; ``paused`` (a parameter that may be set while replay runs: ``ros2 param set
+/replay paused false``) holds replay before its next message (timed) or block (fast, lockstep) and lets it
+go on when set back to false, the timed schedule shifted by the pause. Started with ``paused:=true`` replay
+waits before the first message. ``restamp_to_s`` shifts the
 header stamps of every message that starts with a ``std_msgs/Header`` (and ``/clock``) so that the bag's
 first message is at that time (e.g. 0, the time base of the twin's lockstep clock); CDR is little endian
 here, so the stamp is patched in place without deserializing.
@@ -181,6 +187,12 @@ class Replay(Node):
                              "wait up to this long for every publisher (/clock included) to have a "
                              "subscriber", unit="s", range=(0.0, 3600.0), read_only=True)
         self.report_file = d(self, "report_file", "", "write the loss report as JSON here", read_only=True)
+        exclude = d(self, "exclude_regex", "", "never replay topics matching this regex ('' = none)",
+                    check=_regex_ok, read_only=True)
+        self.delay_s = d(self, "delay_s", 0.0, "wall time to wait before every pass (rosbag2's --delay)",
+                         unit="s", range=(0.0, 3600.0), read_only=True)
+        d(self, "paused", False, "hold replay before its next message (set false to resume; start "
+          "with true: rosbag2's --start-paused)")
         restamp = d(self, "restamp_to_s", -1.0,
                     "shift every header stamp and /clock so that the bag's first message is at this time "
                     "(-1: keep the recorded stamps)", unit="s", range=(-1.0, 1e10), read_only=True)
@@ -197,7 +209,8 @@ class Replay(Node):
         self.skipped: dict[str, str] = {}
         self._cls: dict[str, Any] = {}
         self._restamp: set[str] = set()
-        self._make_publishers(names, re.compile(regex) if regex else None, remap, depth)
+        self._make_publishers(names, re.compile(regex) if regex else None, remap, depth,
+                              re.compile(exclude) if exclude else None)
         self.clock_pub = (self.create_publisher(msgs.Clock, CLOCK_TOPIC, QoSProfile(depth=depth))
                           if self.publish_clock else None)
         self.published = 0
@@ -226,12 +239,14 @@ class Replay(Node):
         return reader
 
     def _make_publishers(self, names: list[str], rx: re.Pattern[str] | None, remap: dict[str, str],
-                         depth: int) -> None:
+                         depth: int, exclude: re.Pattern[str] | None = None) -> None:
         """One publisher per selected topic, with its recorded QoS; unreplayable topics are named."""
         for name, info in self.reader.topics.items():
             if names and name not in names:
                 continue
             if rx is not None and not rx.search(name):
+                continue
+            if exclude is not None and exclude.search(name):
                 continue
             if self.publish_clock and name == CLOCK_TOPIC:
                 self.skipped[name] = "replay publishes /clock itself (publish_clock)"
@@ -319,17 +334,44 @@ class Replay(Node):
         self.wait_for_subscribers(ex)
         wall0 = time.perf_counter()
         n0 = self.published
+        passes = 0
         while not self.stop:
+            self._delay(ex)
             if self.mode == "timed":
                 self._run_timed(ex, todo)
             else:
                 self._run_blocks(ex, todo, lockstep=self.mode == "lockstep")
             if not self.loop:
                 break
+            passes += 1
+            if not self.stop:
+                print(f"[replay] loop: pass {passes} done, {self.published - n0} messages published",
+                      flush=True)
         el = max(time.perf_counter() - wall0, 1e-9)
         n = self.published - n0
         print(f"[replay] published {n} messages in {el:.3f} s ({n / el:.0f} msg/s), mode {self.mode}"
               + (f", {self.gaps} lockstep gaps" if self.gaps else ""), flush=True)
+
+    def _delay(self, ex: SingleThreadedExecutor) -> None:
+        """``delay_s`` of wall time before a pass (spinning: parameters and subscriptions stay served)."""
+        if self.delay_s <= 0:
+            return
+        print(f"[replay] delay {self.delay_s:g} s before playing", flush=True)
+        t_end = time.monotonic() + self.delay_s
+        while not self.stop and time.monotonic() < t_end:
+            self._spin(ex, min(0.05, max(t_end - time.monotonic(), 0.0)))
+
+    def _hold(self, ex: SingleThreadedExecutor) -> float:
+        """While parameter ``paused`` is true: wait (spinning); returns the wall time held [s]."""
+        if not self.get_parameter("paused").value:
+            return 0.0
+        t0 = time.perf_counter()
+        print(f"[replay] paused after {self.published} messages (set parameter paused to false to resume)",
+              flush=True)
+        while not self.stop and self.get_parameter("paused").value:
+            self._spin(ex, 0.05)
+        print(f"[replay] resumed after {self.published} messages", flush=True)
+        return time.perf_counter() - t0
 
     def _run_timed(self, ex: SingleThreadedExecutor, todo: list[RawMessage]) -> None:
         first = todo[0].log_time
@@ -338,6 +380,7 @@ class Replay(Node):
         for k, m in enumerate(todo):
             if self.stop:
                 return
+            wall0 += self._hold(ex)  # the schedule moves on by the pause
             target = wall0 + (m.log_time - first) / _NS / self.rate
             while True:
                 now = time.perf_counter()
@@ -379,6 +422,7 @@ class Replay(Node):
         i, n = 0, len(todo)
         pending: list[int] = []
         while i < n and not self.stop:
+            self._hold(ex)
             block_end = todo[i].log_time + self.block_ns
             j = i
             while j < n and todo[j].log_time < block_end:
