@@ -65,16 +65,19 @@ def test_writer_serialises_tfmessage_without_tf2_msgs(tmp_path):
 @pytest.mark.ros
 @pytest.mark.timeout(180)
 def test_recorded_bag_has_tf_static_of_the_structure_nodes_frames(ros_env, tmp_path):
-    if tf_static.tf2_msgs_available():
-        pytest.skip("tf2_msgs is installed: /tf_static is the structure node's topic, recorded as any other")
+    """With tf2_msgs (built by ./dev) the structure node publishes /tf_static and the recorder records it;
+    without, the recorder writes it from the frame topics. The bag holds the same either way."""
+    live = tf_static.tf2_msgs_available()
     out = tmp_path / "rec"
-    rec = _recorder(ros_env, out, f"regex:=^{NAMESPACE}(frames|bridge)/", "chunk_interval_s:=0.2")
+    rec = _recorder(ros_env, out, f"regex:=^{NAMESPACE}(frames|bridge)/|^{TF_STATIC_TOPIC}$",
+                    "chunk_interval_s:=0.2")
     node = None
     try:
         _wait_line(rec, "recording to", 60)
         node = subprocess.Popen([sys.executable, "-m", "skewwind_ros.nodes.structure"], env=ros_env,
                                 stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-        _wait_line(rec, f"wrote {TF_STATIC_TOPIC} with", 150)
+        # the five latched frame topics and the description, and /tf_static
+        _wait_line(rec, r"\[recorder\] flushed 6" if live else f"wrote {TF_STATIC_TOPIC} with", 150)
         rec.send_signal(signal.SIGINT)
         log = rec.communicate(timeout=30)[0]
         assert rec.returncode == 0, log
