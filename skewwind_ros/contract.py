@@ -39,6 +39,7 @@ __all__ = [
     "MODAL_MODES_TOPIC", "MODAL_TRACKS_TOPIC", "MODAL_DRIFT_TOPIC",
     "TF_STATIC_TOPIC",
     "ESTIMATED_SENSORS_TOPIC", "ESTIMATED_NODES_TOPIC",
+    "FLUTTER_MARGIN_TOPIC", "FLUTTER_U_CR_TOPIC", "FLUTTER_U_MEAN_TOPIC", "FLUTTER_NUMBER_TOPICS",
 ]
 
 #: Prefix of every topic of the twin except ``/diagnostics`` and ``/clock``.
@@ -73,6 +74,15 @@ PREDICTED_GNSS_TOPIC = NAMESPACE + "predicted/gnss/<id>"
 FLUTTER_STATUS_TOPIC = NAMESPACE + "flutter/status"
 #: The U_cr(beta_G) polar (latched).
 FLUTTER_POLAR_TOPIC = NAMESPACE + "flutter/polar"
+#: The flutter margin U_cr / U_mean as a plain number (std_msgs/Float64: plottable in Foxglove / PlotJuggler).
+FLUTTER_MARGIN_TOPIC = NAMESPACE + "flutter/margin"
+#: The critical wind speed at the current direction [m/s] (std_msgs/Float64).
+FLUTTER_U_CR_TOPIC = NAMESPACE + "flutter/u_cr_mps"
+#: The mean wind speed of the flutter monitor's window [m/s] (std_msgs/Float64).
+FLUTTER_U_MEAN_TOPIC = NAMESPACE + "flutter/u_mean_mps"
+#: Flutter status value key -> its numeric topic.
+FLUTTER_NUMBER_TOPICS = {"margin": FLUTTER_MARGIN_TOPIC, "U_cr_mps": FLUTTER_U_CR_TOPIC,
+                         "U_mean_mps": FLUTTER_U_MEAN_TOPIC}
 #: Name of the flutter monitor's one status inside :data:`FLUTTER_STATUS_TOPIC`.
 FLUTTER_STATUS_NAME = "skewwind/flutter"
 #: The modal tracker's identified modes of each window, paired with the model's (JSON).
@@ -154,6 +164,9 @@ TOPICS: tuple[Topic, ...] = (
     Topic(PREDICTED_GNSS_TOPIC, "geometry_msgs/msg/PointStamped", "stream"),
     Topic(FLUTTER_STATUS_TOPIC, _DIAG, "stream"),
     Topic(FLUTTER_POLAR_TOPIC, _CLOUD, "latched"),
+    Topic(FLUTTER_MARGIN_TOPIC, "std_msgs/msg/Float64", "stream"),
+    Topic(FLUTTER_U_CR_TOPIC, "std_msgs/msg/Float64", "stream"),
+    Topic(FLUTTER_U_MEAN_TOPIC, "std_msgs/msg/Float64", "stream"),
     Topic(MODAL_MODES_TOPIC, _STRING, "stream"),
     Topic(MODAL_TRACKS_TOPIC, _STRING, "stream"),
     Topic(MODAL_DRIFT_TOPIC, _DIAG, "stream"),

@@ -25,9 +25,16 @@ import os
 import sys
 
 from rcl_interfaces.msg import SetParametersResult
+from std_msgs.msg import Float64
 
 from skewwind_ros import msgs
-from skewwind_ros.contract import FLUTTER_POLAR_TOPIC, FLUTTER_STATUS_NAME, FLUTTER_STATUS_TOPIC, WIND_TOPIC
+from skewwind_ros.contract import (
+    FLUTTER_NUMBER_TOPICS,
+    FLUTTER_POLAR_TOPIC,
+    FLUTTER_STATUS_NAME,
+    FLUTTER_STATUS_TOPIC,
+    WIND_TOPIC,
+)
 from skewwind_ros.msgs import DiagnosticArray, PointCloud2, qos
 from skewwind_ros.nodes.lockstep import Readiness
 from skewwind_ros.nodes.parameters import declare, param
@@ -70,6 +77,8 @@ class FlutterMonitorNode(TwinNode):
         s = qos.stream(self.mode)
         self.pub_status = self.create_publisher(DiagnosticArray, FLUTTER_STATUS_TOPIC, s)
         self.pub_polar = self.create_publisher(PointCloud2, FLUTTER_POLAR_TOPIC, qos.LATCHED)
+        # the status's margin, U_cr and U_mean as plottable numbers (NaN = unknown is never sent)
+        self.pub_numbers = {k: self.create_publisher(Float64, t, s) for k, t in FLUTTER_NUMBER_TOPICS.items()}
         self._publish_polar()
         self.limits = self.gate_limits("wind_speed_mps", "wind_vertical_mps", "wind_inclination_rad")
         self.guard = StampGuard(WIND_TOPIC, self.future_tolerance_s)
@@ -121,6 +130,9 @@ class FlutterMonitorNode(TwinNode):
             arr = msgs.diagnostic_array([s], t_ns)
             self.pub_status.publish(arr)
             self.health.pub.publish(arr)
+            for key, pub in self.pub_numbers.items():
+                if st[key] == st[key]:  # not NaN
+                    pub.publish(Float64(data=float(st[key])))
             self.output_resumed()
 
     def close(self) -> None:

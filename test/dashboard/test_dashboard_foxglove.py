@@ -8,7 +8,7 @@ from pathlib import Path
 
 import pytest
 
-from skewwind_ros.contract import DIAGNOSTICS_TOPIC, FLUTTER_STATUS_TOPIC
+from skewwind_ros.contract import DIAGNOSTICS_TOPIC, FLUTTER_STATUS_TOPIC, TOPICS
 from skewwind_ros.dashboard.foxglove import layout, layout_json, sensors_of_bridge_file
 from skewwind_ros.dashboard.topics import match_topic
 
@@ -46,8 +46,9 @@ def test_layout_names_only_contract_topics_and_is_consistent():
     assert sorted(_leaves(doc["layout"])) == sorted(cfg)
     topics = _topics(cfg)
     assert FLUTTER_STATUS_TOPIC in topics and DIAGNOSTICS_TOPIC in topics
+    contract_names = {t.name for t in TOPICS}
     for t in topics:
-        assert match_topic(t) is not None, t
+        assert match_topic(t) is not None or t in contract_names, t
     kinds = {k.split("!", 1)[0] for k in cfg}
     assert not kinds & {"Publish", "CallService", "Teleop", "Parameters"}
 

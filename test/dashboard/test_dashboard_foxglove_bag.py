@@ -1,0 +1,95 @@
+"""The shipped Foxglove layout against recorded bags: every panel's topic is in a bag of a real twin run
+(lockstep node processes, recorded by the recorder node) with messages, and every message path resolves
+through the bag's own message definitions (rosbags) to a field, numeric for every Plot path. Measured-sensor
+paths (field data, not produced by the twin) are checked against the project's sample bag (bags/sample)."""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+import signal
+import subprocess
+import sys
+
+import pytest
+
+from skewwind_ros.contract import FLUTTER_NUMBER_TOPICS, NAMESPACE
+from skewwind_ros.dashboard.foxglove import NUMERIC_TYPES, message_paths, path_field_type
+
+ROOT = Path(__file__).resolve().parents[2]
+SHIPPED = ROOT / "config" / "foxglove" / "skewwind.json"
+SAMPLE_BAG = ROOT / "bags" / "sample"
+
+
+def _bag_types(bag: Path):
+    from rosbags.highlevel import AnyReader  # lazy: rosbags is a test dependency
+
+    with AnyReader([bag]) as r:
+        types = {c.topic: c.msgtype for c in r.connections if c.msgcount > 0}
+        numbers: dict[str, list[float]] = {}
+        conns = [c for c in r.connections if c.topic in FLUTTER_NUMBER_TOPICS.values()]
+        for c, _, raw in r.messages(conns) if conns else ():  # (no connections would mean all of them)
+            numbers.setdefault(c.topic, []).append(r.deserialize(raw, c.msgtype).data)
+        return types, dict(r.typestore.fielddefs), numbers
+
+
+def _measured(path: str) -> bool:
+    topic = path.split(".", 1)[0]
+    return topic.startswith((NAMESPACE + "accelerometer/", NAMESPACE + "gnss/"))
+
+
+def test_path_resolution_names_the_bad_step():
+    from rosbags.typesys import Stores, get_typestore
+
+    fd = get_typestore(Stores.ROS2_KILTED).fielddefs
+    types = {"/a": "sensor_msgs/msg/Imu", "/d": "diagnostic_msgs/msg/DiagnosticArray"}
+    assert path_field_type("/a.linear_acceleration.z", types, fd) == "float64"
+    assert path_field_type('/d.status[:]{name=="x"}.values[:]{key=="k"}.value', types, fd) == "string"
+    assert path_field_type('/d.status[:]{name=="x"}.level', types, fd) == "byte"
+    for path, match in (("/b.x", "not in the bag"), ("/a.linear_acceleration.w", "no field 'w'"),
+                        ("/d.status.level", "is an array"), ("/a.header[:].stamp", "not an array"),
+                        ('/d.status[:]{nom=="x"}.level', "filter on 'nom'")):
+        with pytest.raises(ValueError, match=match):
+            path_field_type(path, types, fd)
+
+
+@pytest.mark.ros
+@pytest.mark.timeout(420)
+def test_every_panel_path_is_in_a_twin_bag_and_numeric_where_plotted(ros_env, tmp_path):
+    pytest.importorskip("rosbags")
+    bag = tmp_path / "twin_bag"
+    rec = subprocess.Popen([sys.executable, "-m", "skewwind_ros.nodes.recorder", "--ros-args", "-p",
+                            f"output:={bag}", "-p", f"regex:=^{NAMESPACE}|^/diagnostics$", "-p",
+                            "discovery_period_s:=0.05", "-p", "chunk_interval_s:=0.2"],
+                           env=ros_env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    try:
+        line = rec.stdout.readline()
+        while line and "recording to" not in line:
+            line = rec.stdout.readline()
+        assert "recording to" in line, "the recorder did not start"
+        run = subprocess.run([sys.executable, "-m", "skewwind_ros.cli.main", "run", "--duration", "12",
+                              "--spinup", "3", "--per-sample-topics", "--out", str(tmp_path / "out")],
+                             env=ros_env, capture_output=True, text=True, timeout=360)
+        assert run.returncode == 0, run.stdout[-2000:] + run.stderr[-2000:]
+    finally:
+        if rec.poll() is None:
+            rec.send_signal(signal.SIGINT)
+        out = rec.communicate(timeout=60)[0]
+    assert rec.returncode == 0, out[-3000:]
+    types, fd, numbers = _bag_types(bag)
+    s_types, s_fd, _ = _bag_types(SAMPLE_BAG)
+    doc = json.loads(SHIPPED.read_text())
+    checked = 0
+    for pid, path, numeric in message_paths(doc):
+        t, f = (s_types, s_fd) if _measured(path) else (types, fd)
+        typ = path_field_type(path, t, f)
+        if numeric:
+            assert typ in NUMERIC_TYPES, f"{pid}: {path} ends at {typ}, which a Plot cannot draw"
+        checked += 1
+    assert checked >= 20
+    # the numeric flutter topics: one number per status (12 s of storm + spin-up at 1 Hz), never NaN
+    for topic in FLUTTER_NUMBER_TOPICS.values():
+        vals = numbers.get(topic, [])
+        assert len(vals) >= 12 and not any(math.isnan(v) for v in vals), (topic, vals[:5])
+    assert all(v > 0 for v in numbers[FLUTTER_NUMBER_TOPICS["U_mean_mps"]])
