@@ -37,11 +37,12 @@ import os
 import sys
 
 from rcl_interfaces.msg import SetParametersResult
-from std_msgs.msg import Float64MultiArray, MultiArrayDimension
+from std_msgs.msg import Float64, Float64MultiArray, MultiArrayDimension
 
 from skewwind_ros import msgs
 from skewwind_ros.contract import (
     FLUTTER_MEASURED_TOPIC,
+    FLUTTER_NUMBER_TOPICS,
     FLUTTER_POLAR_TOPIC,
     FLUTTER_STATUS_NAME,
     FLUTTER_STATUS_TOPIC,
@@ -92,6 +93,8 @@ class FlutterMonitorNode(TwinNode):
         s = qos.stream(self.mode)
         self.pub_status = self.create_publisher(DiagnosticArray, FLUTTER_STATUS_TOPIC, s)
         self.pub_polar = self.create_publisher(PointCloud2, FLUTTER_POLAR_TOPIC, qos.LATCHED)
+        # the status's margin, U_cr and U_mean as plottable numbers (NaN = unknown is never sent)
+        self.pub_numbers = {k: self.create_publisher(Float64, t, s) for k, t in FLUTTER_NUMBER_TOPICS.items()}
         self._publish_polar()
         self.limits = self.gate_limits("wind_speed_mps", "wind_vertical_mps", "wind_inclination_rad")
         self.guard = StampGuard(WIND_TOPIC, self.future_tolerance_s)
@@ -144,6 +147,9 @@ class FlutterMonitorNode(TwinNode):
             arr = msgs.diagnostic_array([s], t_ns)
             self.pub_status.publish(arr)
             self.health.pub.publish(arr)
+            for key, pub in self.pub_numbers.items():
+                if st[key] == st[key]:  # not NaN
+                    pub.publish(Float64(data=float(st[key])))
             self.output_resumed()
 
     # ------------------------------------------------------------------------------ measured margin
