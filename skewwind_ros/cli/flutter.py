@@ -279,7 +279,8 @@ def _measured(a) -> int:
     ws = _read_windows(a.windows)
     sector = None if a.direction_deg is None else (np.deg2rad(a.direction_deg), np.deg2rad(a.sector_deg))
     r = measured_margin(ws, model_modes=modes, f_hz=f_hz, indicator=a.indicator, variable=a.variable,
-                        degree=a.degree, sector=sector, U_min=a.U_min, level=a.level, max_ratio=a.max_ratio)
+                        degree=a.degree, sector=sector, U_min=a.U_min, level=a.level, max_ratio=a.max_ratio,
+                        weights=a.weights)
     print(f"{len(ws)} windows read from {a.windows}")
     for n in r.notes:
         print(f"  {n}")
@@ -311,6 +312,8 @@ def _measured_parser(sub) -> Parser:
     m.add_argument("--sector-deg", type=number(float, gt=0, le=180, unit="deg"), default=30.0,
                    help="half width of the sector [deg]")
     m.add_argument("--U-min", type=nonneg_float, default=0.0, help="leave out slower windows [m/s]")
+    m.add_argument("--weights", choices=("stated", "pooled"), default="stated",
+                   help="each window's own variance, or pooled over the windows within 5 %% of its speed")
     m.add_argument("--level", type=number(float, ge=0.5, lt=1), default=0.95, help="confidence level")
     m.add_argument("--max-ratio", type=number(float, gt=1), default=2.0,
                    help="refuse an extrapolation beyond this multiple of the highest measured speed")

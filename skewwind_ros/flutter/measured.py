@@ -12,7 +12,7 @@ NASA TM-4720, sec. "Data analysis"):
    and, in each, the flutter-critical mode (or the coupled pair): by the tracker's pairing with the model's
    modes, or by the nearest frequency within ``rel_df`` of given reference frequencies.
 2. **Stability indicator** per window, with its standard uncertainty from the window's identified
-   uncertainties (segment statistics of :func:`~skewwind_ros.identification.oma.identify_modes`) by the delta
+   uncertainties (the jackknife of :func:`~skewwind_ros.identification.oma.identify_modes`) by the delta
    method:
 
    * ``damping``: the damping ratio zeta of the critical mode (single-mode flutter, a damping that falls with
@@ -28,10 +28,14 @@ NASA TM-4720, sec. "Data analysis"):
      mode's damping first rises and then collapses over the last tens of per cent of the speed.
 
 3. **Weighted regression** of the indicator on a polynomial in ``x = U`` (or ``x = U^2``, the dynamic
-   pressure of ZW's analysis), inverse-variance weights; a window's standard uncertainty is floored at a
-   fifth of the median one (five segments give a poor variance estimate, and a lucky near-zero one must not
-   take all the weight); the parameter covariance is scaled by the Birge ratio ``max(1, chi^2/dof)``
-   (the scatter, when larger than the stated uncertainties, wins).
+   pressure of ZW's analysis), inverse-variance weights: by default (``weights="stated"``) each window's own
+   (the OMA's jackknife uncertainty); ``weights="pooled"`` takes the mean of the stated variances of the
+   windows within 5 % of its speed instead (the pooled replicate variance of calibration practice: a
+   window's weight then does not depend on its own estimate). Either is floored at a fifth of the median (a
+   lucky near-zero one must not take all the weight); the parameter covariance is scaled by the Birge ratio
+   ``max(1, chi^2/dof)`` (the scatter, when larger than the stated uncertainties, wins). The interval holds
+   the statistical uncertainty only: a bias of the extrapolant (the polynomial is not the true trend) or of
+   the identification is not in it, and it dominates once the data are many (measured in docs/flutter.md).
 4. **Zero crossing and interval**: the point estimate is the first zero of the fitted indicator above the
    highest measured speed; its confidence set is Fieller's (Fieller 1954, "Some problems in interval
    estimation", J. R. Stat. Soc. B 16, 175-185; the inverse-prediction interval of calibration, Draper and
@@ -257,7 +261,7 @@ def indicator_series(windows: Iterable[WindowEstimate], indicator: str, *,
         S.append(s)
     for key, text in (("sector", "outside the direction sector"), ("slow", f"below {U_min:g} m/s"),
                       ("mode", "without the critical mode(s)"),
-                      ("std", "without a damping uncertainty (fewer than 2 segments found the mode)")):
+                      ("std", "without a damping uncertainty (fewer than 2 replicates found the mode)")):
         if counts[key]:
             notes.append(f"{counts[key]} window(s) {text}: left out")
     U_a = np.asarray(U, float)
@@ -367,7 +371,8 @@ def _design(U: np.ndarray, variable: str, degree: int) -> np.ndarray:
 
 def extrapolate(U, y, y_std, *, indicator: str = "damping", variable: str = "U", degree: int = 1,
                 level: float = 0.95, U_search_max: float | None = None, max_ratio: float = 2.0,
-                min_windows: int | None = None, notes: Sequence[str] = ()) -> MeasuredMargin:
+                min_windows: int | None = None, notes: Sequence[str] = (), weights: str = "stated",
+                pool_rel: float = 0.05) -> MeasuredMargin:
     """Weighted polynomial regression of an indicator on the mean speed and its zero crossing with Fieller's
     confidence set (module docstring, steps 3-4).
 
@@ -390,7 +395,14 @@ def extrapolate(U, y, y_std, *, indicator: str = "damping", variable: str = "U",
         Fewest windows (default degree + 4: at least 3 degrees of freedom).
     notes : sequence of str
         Carried into the result.
+    weights : {"stated", "pooled"}
+        The variance of a window: its own, or pooled over the windows within ``pool_rel`` of its speed
+        (module docstring, step 3).
+    pool_rel : float
+        Relative speed band of the pooling.
     """
+    if weights not in ("pooled", "stated"):
+        raise ValueError(f"measured margin: weights must be 'pooled' or 'stated', got {weights!r}")
     if variable not in ("U", "U2"):
         raise ValueError(f"measured margin: variable must be 'U' or 'U2', got {variable!r}")
     if degree not in (1, 2):
@@ -422,6 +434,10 @@ def extrapolate(U, y, y_std, *, indicator: str = "damping", variable: str = "U",
         res.reason = (f"mean speeds span only {U.min():.1f}..{U_top:.1f} m/s (less than a quarter of the "
                       "highest): the trend is not resolved")
         return res
+    if weights == "pooled":
+        near = np.abs(U[:, None] - U[None, :]) <= pool_rel * U[:, None]
+        s = np.sqrt((near * s[None, :] ** 2).sum(axis=1) / near.sum(axis=1))
+        res.y_std = s
     floor = STD_FLOOR * float(np.median(s))
     if (s < floor).any():
         res.notes.append(f"{int((s < floor).sum())} uncertainty(ies) raised to the floor {floor:.3g} "
@@ -505,9 +521,6 @@ def _crossing(res: MeasuredMargin, U_top: float, U_far: float, max_ratio: float)
     if a == 0:
         res.notes.append(f"the interval reaches down to the highest measured speed {U_top:.1f} m/s (the "
                          "indicator there is not significantly above zero)")
-    if U_hat > max_ratio * U_top:
-        res.reason = f"U_cr {U_hat:.1f} m/s is beyond {max_ratio:g} x the highest measured speed"
-        return res
     res.usable, res.U_cr, res.U_lo, res.U_hi = True, U_hat, lo, hi
     res.reason = "ok"
     return res
@@ -518,7 +531,7 @@ def measured_margin(windows: Iterable[WindowEstimate], *, model_modes: Sequence[
                     variable: str | None = None, degree: int | None = None,
                     sector: tuple[float, float] | None = None, U_min: float = 0.0, rel_df: float = 0.15,
                     level: float = 0.95, max_ratio: float = 2.0,
-                    U_search_max: float | None = None) -> MeasuredMargin:
+                    U_search_max: float | None = None, weights: str = "stated") -> MeasuredMargin:
     """The measured flutter margin of a set of OMA windows (module docstring).
 
     Parameters
@@ -533,7 +546,7 @@ def measured_margin(windows: Iterable[WindowEstimate], *, model_modes: Sequence[
         Regression; default linear in U for ``damping``/``decay_rate``, quadratic in U for ``zw``.
     sector : (centre, half width) [rad], optional
         Direction sector (meteorological, wind from).
-    U_min, rel_df, level, max_ratio, U_search_max :
+    U_min, rel_df, level, max_ratio, U_search_max, weights :
         :func:`indicator_series`, :func:`extrapolate`.
     """
     sel = model_modes if model_modes is not None else f_hz
@@ -547,7 +560,7 @@ def measured_margin(windows: Iterable[WindowEstimate], *, model_modes: Sequence[
     U, y, s, notes = indicator_series(windows, indicator, model_modes=model_modes, f_hz=f_hz, rel_df=rel_df,
                                       sector=sector, U_min=U_min)
     return extrapolate(U, y, s, indicator=indicator, variable=variable, degree=degree, level=level,
-                       U_search_max=U_search_max, max_ratio=max_ratio, notes=notes)
+                       U_search_max=U_search_max, max_ratio=max_ratio, notes=notes, weights=weights)
 
 
 class MarginHistory:

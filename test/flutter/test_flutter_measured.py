@@ -11,6 +11,7 @@ and identified with the project's SSI (identification.oma.identify_modes). Data 
 
 from __future__ import annotations
 
+import contextlib
 import hashlib
 import inspect
 import math
@@ -119,6 +120,14 @@ def _windows(seed: int, poles) -> list[dict]:
     return docs
 
 
+def _one_blas_thread():
+    try:
+        from threadpoolctl import threadpool_limits  # lazy: optional dependency
+    except ImportError:
+        return contextlib.nullcontext()
+    return threadpool_limits(1)
+
+
 def oma_windows() -> list[list[dict]]:
     """Every seed's windows, cached on disk (keyed by the generator's code and settings and the identification
     code)."""
@@ -129,7 +138,8 @@ def oma_windows() -> list[list[dict]]:
 
     def compute():
         poles = pk_poles(SPEEDS)
-        return [_windows(seed, poles) for seed in SEEDS]
+        with _one_blas_thread():  # many tiny BLAS calls: threads only contend on a loaded machine
+            return [_windows(seed, poles) for seed in SEEDS]
 
     return shared_pickle(cache_dir() / f"measured-margin-{h.hexdigest()[:20]}.pkl", compute)
 
@@ -141,12 +151,11 @@ def seeds_windows():
 
 @pytest.mark.timeout(600)
 def test_measured_margin_against_the_solver_u_cr(seeds_windows):
-    """20 seeds, data up to 60 % of U_cr, 95 % intervals. The issue's criterion is coverage >= 90 % with a
-    median half-width <= 20 % of U_cr; MEASURED (docs/flutter.md "Measured margin"): coverage 0.75 (15
-    bounded intervals, 13 holding U_cr; 3 unbounded above, i.e. only a lower bound; 2 ending 0.6 and 2.6 m/s
-    short of U_cr), median half-width 15 % (unbounded counted as infinite), median estimate 70.8 m/s: the
-    quadratic extrapolation of the identified ZW margin is biased low by about 7 %. The half-width meets the
-    criterion, the coverage does not; these asserts guard what is achieved."""
+    """The issue's criterion: >= 20 seeds, data only up to 60 % of U_cr, the 95 % interval holds U_cr in
+    >= 90 % of them (a refusal counts as a miss) with a median half-width <= 20 % of U_cr. MEASURED
+    (docs/flutter.md "Measured margin"): coverage 0.95 (all 19 estimates hold U_cr; 1 seed refused: unbounded
+    above, "only known to exceed 76.4 m/s", true), median half-width 14.1 %, median estimate 76.1 m/s
+    (-0.8 %), median 23 windows of the 24 (a window whose heave mode the OMA misses is left out)."""
     U_cr = u_cr_truth()
     assert SPEEDS.max() <= 0.6 * U_cr + 1e-9 and len(seeds_windows) >= 20
     res = [measured_margin(ws, f_hz=F_REF) for ws in seeds_windows]
