@@ -246,11 +246,14 @@ class MeasuredStage:
         # nearest neighbours on the circle (an inf neighbour stays inf: no interpolation across "none")
         bb = np.concatenate([b[o] - 2 * np.pi, b[o], b[o] + 2 * np.pi])
         uu = np.concatenate([u, u, u])
-        k = int(np.searchsorted(bb, (beta + np.pi) % (2 * np.pi) - np.pi))
+        q = (beta + np.pi) % (2 * np.pi) - np.pi
+        k = int(np.searchsorted(bb, q, side="right"))  # bb[k - 1] <= q < bb[k]
         lo, hi = uu[k - 1], uu[k]
+        x = (q - bb[k - 1]) / (bb[k] - bb[k - 1])
+        if x <= 1e-12:  # on a direction of the polar
+            return float(lo)
         if not (math.isfinite(lo) and math.isfinite(hi)):
             return math.inf
-        x = ((beta + np.pi) % (2 * np.pi) - np.pi - bb[k - 1]) / (bb[k] - bb[k - 1])
         return float(lo + x * (hi - lo))
 
     def add(self, doc) -> dict:
@@ -271,18 +274,22 @@ class MeasuredStage:
         if not r.usable:
             out["message"] = f"no measured margin{where}: {r.reason}"
             return out
-        if math.isfinite(U_pred):
+        if not math.isfinite(d):  # no direction: no sector, no prediction to compare with
+            agree = None
+        elif math.isfinite(U_pred):
             agree = U_pred * (1 + self.tol) >= r.U_lo and U_pred * (1 - self.tol) <= r.U_hi
         else:
             agree = False
         out.update(U_cr_mps=r.U_cr, U_lo_mps=r.U_lo, U_hi_mps=r.U_hi,
                    U_cr_predicted_mps=U_pred if math.isfinite(U_pred) else -1.0,
                    U_data_max_mps=r.U_data_max, direction_from_deg=math.degrees(d) % 360 if math.isfinite(d)
-                   else -1.0, agree=1.0 if agree else 0.0)
+                   else -1.0, agree=-1.0 if agree is None else float(agree))
         text = (f"measured U_cr {r.U_cr:.1f} m/s [{r.U_lo:.1f}, {r.U_hi:.1f}] ({100 * r.level:.0f} %, "
                 f"{r.n_windows} windows up to {r.U_data_max:.1f} m/s){where}; predicted "
                 + (f"{U_pred:.1f} m/s" if math.isfinite(U_pred) else "none below the solver's limit"))
-        if agree:
+        if agree is None:
+            out["message"] = text + ": the windows carry no wind direction: not compared"
+        elif agree:
             out["message"] = text + ": they agree"
         else:
             out["level"] = "WARN"

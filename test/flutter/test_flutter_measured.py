@@ -309,3 +309,56 @@ def test_cli_measured(tmp_path, capsys):
     assert png.read_bytes()[:4] == b"\x89PNG"
     rc = main(["measured", str(src), "--f-hz", "0.278", "--png", ""])  # the rising torsional damping
     assert rc == 1 and "does not fall with the speed" in capsys.readouterr().out
+
+
+def test_measured_stage_compares_with_the_polar():
+    """twin.MeasuredStage: the polar's U_cr in the window's direction (linear between directions, inf where
+    the solver found none), agree / disagree / not compared, and a bad document raises with its reason."""
+    from types import SimpleNamespace
+
+    from skewwind_ros.twin.flutter_stage import MEASURED_FIELDS, MeasuredStage
+
+    beta = np.radians(np.arange(0.0, 360.0, 90.0))  # beta_G 0, 90, 180, 270 deg; wind from the west at az 0
+    polar = SimpleNamespace(beta_G=beta, U_cr_3d=np.array([80.0, np.inf, 80.0, 60.0]),
+                            layout=SimpleNamespace(bridge=SimpleNamespace(gs_azimuth_deg=0.0)))
+    ms = MeasuredStage(polar, [MODE_IN_DOCS], max_windows=10)
+    # wind from d is beta_G = 90 deg - d at azimuth 0 (wind.directions.beta_G_from_meteo)
+    preds = {d: ms.predicted(math.radians(d)) for d in (0.0, 45.0, 90.0, 135.0, 180.0, 270.0)}
+    assert preds[90.0] == pytest.approx(80.0) and preds[180.0] == pytest.approx(60.0)
+    assert preds[135.0] == pytest.approx(70.0) and preds[270.0] == pytest.approx(80.0)
+    assert math.isinf(preds[0.0]) and math.isinf(preds[45.0])  # next to "none below U_max": none
+    d_from = 90.0
+    rep = None
+    for k, U in enumerate(np.linspace(15.0, 40.0, 8)):
+        rep = ms.add(_doc(k, U, 0.02 * (1 - U / 80.0), d_from))
+    assert rep["usable"] and rep["level"] == "OK" and rep["agree"] == 1.0 and "they agree" in rep["message"]
+    assert rep["U_cr_mps"] == pytest.approx(80.0, rel=1e-6) and set(MEASURED_FIELDS) <= set(rep)
+    for k, U in enumerate(np.linspace(15.0, 40.0, 10)):  # the bridge says 50 m/s: disagree
+        rep = ms.add(_doc(10 + k, U, 0.02 * (1 - U / 50.0), d_from))
+    assert rep["level"] == "WARN" and rep["agree"] == 0.0
+    assert "disagree beyond their uncertainty" in rep["message"]
+    assert ms.values()["measured_U_cr_mps"] == pytest.approx(50.0, rel=1e-6)
+    ms2 = MeasuredStage(polar, [MODE_IN_DOCS])
+    for k, U in enumerate(np.linspace(15.0, 40.0, 8)):
+        doc = _doc(k, U, 0.02 * (1 - U / 50.0), d_from)
+        del doc["wind"]["direction_from_deg"]
+        rep = ms2.add(doc)
+    assert rep["level"] == "OK" and rep["agree"] == -1.0 and "not compared" in rep["message"]
+    assert ms2.values()["measured_U_cr_mps"] == pytest.approx(50.0, rel=1e-6)
+    with pytest.raises(ValueError, match="no wind tag"):
+        ms2.add({"window": 1, "modes": []})
+    assert MeasuredStage(polar, [MODE_IN_DOCS]).values() == {
+        "measured_U_cr_mps": -1.0, "measured_U_lo_mps": -1.0, "measured_U_hi_mps": -1.0,
+        "measured_windows": 0}
+
+
+MODE_IN_DOCS = 3
+
+
+def _doc(k: int, U: float, zeta: float, d_from: float) -> dict:
+    """A window document as the modal tracker publishes it (one paired mode, one unpaired)."""
+    return {"window": k, "t_start_s": 600.0 * k, "t_end_s": 600.0 * (k + 1),
+            "wind": {"U_mps": float(U), "direction_from_deg": d_from, "samples": 100},
+            "modes": [{"f_hz": 0.4, "f_std_hz": 0.001, "zeta": zeta, "zeta_std": 0.0005,
+                       "model": {"mode": MODE_IN_DOCS}},
+                      {"f_hz": 0.9, "f_std_hz": 0.001, "zeta": 0.01, "zeta_std": 0.001, "model": None}]}
