@@ -362,3 +362,39 @@ def _doc(k: int, U: float, zeta: float, d_from: float) -> dict:
             "modes": [{"f_hz": 0.4, "f_std_hz": 0.001, "zeta": zeta, "zeta_std": 0.0005,
                        "model": {"mode": MODE_IN_DOCS}},
                       {"f_hz": 0.9, "f_std_hz": 0.001, "zeta": 0.01, "zeta_std": 0.001, "model": None}]}
+
+
+def test_the_modal_trackers_windows_feed_the_measured_margin():
+    """The real chain, ROS-free: a stream of the section's response at 8 mean speeds (2 h each) and its wind
+    into identification.tracker.ModalTracker (paired with the still-air modes at the two channels), its window
+    documents (WindowResult.to_dict, what /skewwind/modal/modes carries) into the measured margin: every
+    window tagged with its speed and direction, the pair found by the tracker's pairing, the same estimate as
+    by frequency."""
+    from skewwind_ros.identification.tracker import ModalTracker, ReferenceModes, TrackerConfig
+
+    b = SEC["B"] / 2
+    ref = ReferenceModes(np.array(F_REF), np.array([[1.0, b], [1.0, -b]]), ["E/z", "W/z"])
+    cfg = TrackerConfig(window_s=T_WIN, hop_s=T_WIN, late_s=0.0, f_min_hz=0.04, f_max_hz=0.36, max_order=12,
+                        zeta_max=0.4, segments=5)
+    tr = ModalTracker(["E/z", "W/z"], FS, cfg, ref)
+    poles = pk_poles(SPEEDS)
+    rng = np.random.default_rng(7)
+    docs = []
+    with _one_blas_thread():
+        for k, U in enumerate(SPEEDS):  # a loop over the speeds, each one 2-hour record
+            y = simulate(*poles[float(U)], FS, T_WIN, rng)
+            t = k * T_WIN + np.arange(len(y)) / FS
+            tw = t[::8]
+            tr.push_wind(tw, np.tile([U, 0.0, 0.0], (len(tw), 1)))  # air moving east: wind from the west
+            docs += [r.to_dict() for r in tr.process(t, y)]
+        tw = np.array([len(SPEEDS) * T_WIN])
+        tr.push_wind(tw, np.array([[1.0, 0.0, 0.0]]))
+        docs += [r.to_dict() for r in tr.process(tw + 0.5 / FS, np.zeros((1, 2)))]  # closes the last window
+    ws = [WindowEstimate.from_dict(d) for d in docs]
+    assert [round(w.U_mps, 6) for w in ws] == [round(float(u), 6) for u in SPEEDS]
+    assert all(w.direction_from == pytest.approx(1.5 * math.pi) for w in ws)
+    paired = measured_margin(ws, model_modes=(0, 1))
+    by_f = measured_margin(ws, f_hz=F_REF)
+    assert paired.n_windows >= 6 and paired.n_windows == by_f.n_windows
+    assert paired.U_cr == by_f.U_cr or (math.isnan(paired.U_cr) and math.isnan(by_f.U_cr))
+    assert paired.reason == by_f.reason
