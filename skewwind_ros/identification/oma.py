@@ -37,7 +37,7 @@ Public names: :class:`Mode`, :class:`OMAResult`, :func:`cluster_poles`, :func:`i
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 import math
 from typing import Any
@@ -267,59 +267,14 @@ def identify_modes(y: np.ndarray, fs: float, *, names: Sequence[str] | None = No
         raise ValueError(f"record of {n} samples ({n / fs:.1f} s) is too short for {i} block rows "
                          f"(needs {8 * i} samples)")
     modes, poles, cl = _run(y, fs, i, orders, f_range, zeta_max, nm, tol, d_max, min_fraction)
-    short = [m for m in modes if m.f_hz * n / fs < min_cycles]
-    for m in short:
-        diag.append(f"{m.f_hz:.4g} Hz: dropped: the record ({n / fs:.4g} s) spans only {m.f_hz * n / fs:.1f} "
-                    f"of its periods (< {min_cycles:g}): too short to tell a mode from noise")
-    if short:
-        modes = [m for m in modes if m not in short]
-        cl = np.full(len(cl), -1)
-        for k, m in enumerate(modes):
-            cl[m.members] = k
+    modes, cl = _drop_short(modes, cl, n / fs, min_cycles, diag)
     if not modes:
         diag.append("no stable mode found (too short, too noisy or no resonance in the band)")
     used = 0
     if seg_n >= 8 * i and modes:
-        if uncertainty == "jackknife":
-            S, N = block_lag_products(y, 2 * i - 1, segments)
-            St, Nt = S.sum(axis=0), N.sum(axis=0)
-
-            def replicate(k: int) -> list[Mode]:
-                Nk = Nt - N[k]
-                if np.any(Nk < 2 * (2 * i - 1)):
-                    raise ValueError("too few finite samples without it")
-                p = stabilisation(poles_from_correlations((St - S[k]) / Nk, fs, i, orders, f_range=f_range,
-                                                          zeta_max=zeta_max), *tol)
-                return cluster_poles(p, d_max, min_fraction)[0]
-        else:
-            def replicate(k: int) -> list[Mode]:
-                return _run(y[k * seg_n:(k + 1) * seg_n], fs, i, orders, f_range, zeta_max, nm, tol, d_max,
-                            min_fraction)[0]
-        fs_, zs_ = [[] for _ in modes], [[] for _ in modes]
-        for k in range(segments):
-            try:
-                sm = replicate(k)
-            except ValueError as exc:  # a segment mostly in a gap
-                diag.append(f"segment {k + 1}/{segments}: skipped ({exc})")
-                continue
-            used += 1
-            if not sm:
-                continue
-            sf = np.array([m.f_hz for m in sm])
-            M = mac(np.column_stack([m.phi for m in modes]), np.column_stack([m.phi for m in sm]))
-            for j, m in enumerate(modes):
-                ok = (np.abs(sf - m.f_hz) / m.f_hz <= 0.05) & (M[j] >= 0.8)
-                if ok.any():
-                    b = np.flatnonzero(ok)[np.argmin(np.abs(sf[ok] - m.f_hz))]
-                    fs_[j].append(sm[b].f_hz)
-                    zs_[j].append(sm[b].zeta)
-        for j, m in enumerate(modes):
-            k_m = m.n_segments = len(fs_[j])
-            if k_m >= 2:
-                # jackknife: (K-1)/K sum (x_(k) - mean)^2 = (K-1)^2/K s^2; segments: s^2 / K
-                scale = (k_m - 1) / math.sqrt(k_m) if uncertainty == "jackknife" else 1 / math.sqrt(k_m)
-                m.f_std_hz = float(np.std(fs_[j], ddof=1) * scale)
-                m.zeta_std = float(np.std(zs_[j], ddof=1) * scale)
+        kw = dict(f_range=f_range, zeta_max=zeta_max, tol=tol, d_max=d_max, min_fraction=min_fraction)
+        rep = _replicate_fn(y, fs, i, orders, nm, segments, uncertainty, kw)
+        used = _pair_replicates(modes, rep, segments, uncertainty, diag)
     elif segments > 1 and modes:
         diag.append(f"segments of {seg_n} samples are too short for {i} block rows: no uncertainty")
     return OMAResult(modes, poles, nm, float(fs), i, used, diag, cl, f_range, uncertainty)
@@ -331,3 +286,76 @@ def _names_or_default(names: Sequence[str] | None, c: int) -> list[str]:
     if len(names) != c:
         raise ValueError(f"{len(names)} channel names for {c} channels")
     return [str(x) for x in names]
+
+
+def _drop_short(modes: list[Mode], cl: np.ndarray, T: float, min_cycles: float, diag: list[str]
+                ) -> tuple[list[Mode], np.ndarray]:
+    """Drop (and name) the modes whose period a record of ``T`` [s] spans fewer than ``min_cycles`` times."""
+    short = [m for m in modes if m.f_hz * T < min_cycles]
+    for m in short:
+        diag.append(f"{m.f_hz:.4g} Hz: dropped: the record ({T:.4g} s) spans only {m.f_hz * T:.1f} of its "
+                    f"periods (< {min_cycles:g}): too short to tell a mode from noise")
+    if not short:
+        return modes, cl
+    modes = [m for m in modes if m not in short]
+    cl = np.full(len(cl), -1)
+    for k, m in enumerate(modes):
+        cl[m.members] = k
+    return modes, cl
+
+
+def _replicate_fn(y: np.ndarray, fs: float, i: int, orders: Sequence[int], names: Sequence[str],
+                  segments: int, uncertainty: str, kw: dict[str, Any]) -> Callable[[int], list[Mode]]:
+    """The modes of replicate k: the record without block k (jackknife) or segment k alone (segments)."""
+    tol, d_max, min_fraction = kw["tol"], kw["d_max"], kw["min_fraction"]
+    if uncertainty == "segments":
+        seg_n = len(y) // segments
+
+        def segment(k: int) -> list[Mode]:
+            return _run(y[k * seg_n:(k + 1) * seg_n], fs, i, orders, kw["f_range"], kw["zeta_max"], names,
+                        tol, d_max, min_fraction)[0]
+        return segment
+    S, N = block_lag_products(y, 2 * i - 1, segments)
+    St, Nt = S.sum(axis=0), N.sum(axis=0)
+
+    def without(k: int) -> list[Mode]:
+        Nk = Nt - N[k]
+        if np.any(Nk < 2 * (2 * i - 1)):
+            raise ValueError("too few finite samples without it")
+        p = stabilisation(poles_from_correlations((St - S[k]) / Nk, fs, i, orders, f_range=kw["f_range"],
+                                                  zeta_max=kw["zeta_max"]), *tol)
+        return cluster_poles(p, d_max, min_fraction)[0]
+    return without
+
+
+def _pair_replicates(modes: list[Mode], replicate: Callable[[int], list[Mode]], segments: int,
+                     uncertainty: str, diag: list[str]) -> int:
+    """Pair each replicate's modes with ``modes`` (within 5 %, MAC >= 0.8) and set their uncertainties
+    (module docstring, step 4); returns the number of replicates identified."""
+    used = 0
+    fs_, zs_ = [[] for _ in modes], [[] for _ in modes]
+    for k in range(segments):  # a loop over replicates (a few), each one SSI run
+        try:
+            sm = replicate(k)
+        except ValueError as exc:  # a segment mostly in a gap
+            diag.append(f"segment {k + 1}/{segments}: skipped ({exc})")
+            continue
+        used += 1
+        if not sm:
+            continue
+        sf = np.array([m.f_hz for m in sm])
+        M = mac(np.column_stack([m.phi for m in modes]), np.column_stack([m.phi for m in sm]))
+        for j, m in enumerate(modes):
+            ok = (np.abs(sf - m.f_hz) / m.f_hz <= 0.05) & (M[j] >= 0.8)
+            if ok.any():
+                b = np.flatnonzero(ok)[np.argmin(np.abs(sf[ok] - m.f_hz))]
+                fs_[j].append(sm[b].f_hz)
+                zs_[j].append(sm[b].zeta)
+    for j, m in enumerate(modes):
+        k_m = m.n_segments = len(fs_[j])
+        if k_m >= 2:
+            # jackknife: (K-1)/K sum (x_(k) - mean)^2 = (K-1)^2/K s^2; segments: s^2 / K
+            scale = (k_m - 1) / math.sqrt(k_m) if uncertainty == "jackknife" else 1 / math.sqrt(k_m)
+            m.f_std_hz = float(np.std(fs_[j], ddof=1) * scale)
+            m.zeta_std = float(np.std(zs_[j], ddof=1) * scale)
+    return used
