@@ -59,6 +59,8 @@ CASES = [
     (["validate", "x", "--nperseg", "-4"], "argument --nperseg: -4: must be >= 8"),
     (["validate", "x", "--n-id", "0"], "argument --n-id: 0: must be >= 1"),
     (["validate", "{d}/absent_bag"], "absent_bag"),
+    (["validate", "x", "--bridge", "bergsoysund"], "--bridge needs --modes"),
+    (["validate", "x", "--bridge", "bergsoysund", "--modes", "{d}/absent.json"], "absent.json"),
     (["wind", "--U", "0"], "wind.U = 0.0: mean wind speed must be > 0 m/s"),
     (["wind", "--sample-rate", "-1"], "argument --sample-rate: -1: must be > 0"),
     (["wind", "--config", "{d}/bomb.yaml"], "bomb.yaml: refused: more than"),

@@ -1,4 +1,6 @@
-"""Validate the twin against a bag: predicted vs measured at every sensor, identified vs model frequencies.
+"""Validate the twin against a bag: predicted vs measured at every sensor, identified vs model frequencies;
+with --bridge, bridge models (e.g. an approximate one and its calibrated file) against the modes identified
+from the recording (--modes, the modes.json of skewwind oma): frequency errors and MACs, model by model.
 
 Wiring only: the bag is read by ``bag/series.py``, the twin's hindcast is ``twin/hindcast.py``, the analysis
 and the report are the ``identification`` capability; the bag's loss report (``bag/loss.py``) goes into the
@@ -27,6 +29,9 @@ from skewwind_ros.cli._args import (
     report,
 )
 from skewwind_ros.identification import validate_arrays, write_report
+from skewwind_ros.identification.calibration import load_identified
+from skewwind_ros.identification.validation import score_model
+from skewwind_ros.structure.modal import modal_model
 from skewwind_ros.twin import load_twin_config
 from skewwind_ros.twin.config import default_config_path
 from skewwind_ros.twin.hindcast import predict_with_twin
@@ -100,6 +105,15 @@ def _parser() -> Parser:
     ap.add_argument("--window-s", type=positive_float, default=600.0,
                     help="averaging window of wind bins [s]")
     ap.add_argument("--max-plots", type=nonneg_int, default=60, help="PSD plots to draw at most")
+    ap.add_argument("--bridge", action="append", default=[],
+                    help="bridge model to score against --modes: a built-in name or a bridge file (an fe "
+                         "file, or the calibrated file of skewwind calibrate); repeat it (e.g. the "
+                         "approximate model, then its calibrated file) for a before/after; the last one's "
+                         "paired modes are the model lines of the identification plot")
+    ap.add_argument("--modes", help="modes.json of skewwind oma on this recording (the modes --bridge is "
+                    "scored against)")
+    ap.add_argument("-n", "--n-modes", type=positive_int, default=30,
+                    help="model modes of each --bridge to pair (default 30, as skewwind calibrate)")
     ap.add_argument("--json", action="store_true", help="print the summary as JSON")
     return ap
 
@@ -154,9 +168,23 @@ def _model_frequencies(config: str | None) -> list[float] | None:
     return [float(f) for f in modal_of(load_twin_config(Path(config))).freqs_hz]
 
 
+def _score_bridges(args: argparse.Namespace, pr: _Progress) -> list[dict[str, Any]]:
+    """Every --bridge against the --modes (the pairing of skewwind calibrate)."""
+    if not args.bridge:
+        return []
+    ident = load_identified(args.modes)
+    scores = []
+    for k, b in enumerate(args.bridge):
+        pr.stage(f"bridge {k + 1}/{len(args.bridge)} {b}: modal analysis ({args.n_modes} modes) and pairing "
+                 f"with {len(ident)} identified modes")
+        scores.append(score_model(modal_model(b, args.n_modes), ident, label=str(b)))
+    return scores
+
+
 def _analyse(args: argparse.Namespace, pr: _Progress) -> tuple[dict[str, Any], dict[str, Path], str, int]:
     """Read the bag, form the predictions, compare, write the report: (report, paths, mode, id channels)."""
 
+    scores = _score_bridges(args, pr)  # first: a bad bridge or modes file fails before the bag is read
     bs = read_series(args.bag, progress=pr.frac("decoding"))
     if bs.report is not None and bs.report.recovered == 0:
         raise ValueError(f"nothing could be read from {args.bag}")
@@ -185,6 +213,9 @@ def _analyse(args: argparse.Namespace, pr: _Progress) -> tuple[dict[str, Any], d
         model_f = _model_frequencies(args.config)
     else:
         predicted, model_f, skip = _hindcast(args, bs, t0, dt, n, pr, info)
+    if scores:  # the plot's model lines: the last model's paired modes in the band
+        f_top = args.fmax_id or 0.5e9 / dt
+        model_f = [f for f in scores[-1]["paired_model_hz"] if f <= f_top]
     t = (np.arange(n - skip) * dt) / 1e9
     acc_only = [k for k in measured if "/d" not in k]
     rep = validate_arrays(t, {k: v[skip:] for k, v in measured.items()},
@@ -194,12 +225,24 @@ def _analyse(args: argparse.Namespace, pr: _Progress) -> tuple[dict[str, Any], d
                           id_method=args.id_method, progress=lambda x: pr.stage(x, force=False),
                           id_channels=acc_only)
     rep["info"] = info
+    if scores:  # the models are scored on the modes; the FDD peaks are the cross-check, not matched again
+        rep["model_scores"] = scores
+        rep.pop("frequency_match", None)
+    elif rep.get("frequency_match"):  # the plot shows the model modes the identified ones matched, not all
+        rep["model_frequencies_all"] = rep.get("model_frequencies")
+        rep["model_frequencies"] = sorted({m["f_model"] for m in rep["frequency_match"]})
     if bs.report is not None:
         rep["bag_loss"] = bs.report.loss.to_dict()
         if not bs.report.intact:
             rep["bag_damage"] = bs.report.text()
     out = Path(args.output) if args.output else Path(str(Path(args.bag).resolve()) + "_validation")
-    pr.stage("writing report and plots")
+    n_psd = min(args.max_plots, sum(1 for ch in rep["channels"].values() if ch.get("f")))
+    ident = rep.get("identification", {})
+    pr.stage(f"writing {out}: report.json, index.html, {n_psd} PSD plot(s) of {len(rep['channels'])} "
+             f"compared channels (--max-plots {args.max_plots})"
+             + (", the identification plot" if "frequencies" in ident else "")
+             + (" (the PSD plots are the slow part, about 0.5 s each; --max-plots 0 leaves them out)"
+                if n_psd >= 10 else ""))
     units = {k: ("m" if "/d" in k else "m/s$^2$") for k in rep["channels"]}
     title = f"skewwind validation of {Path(args.bag).name} ({mode} predictions)"
     paths = write_report(rep, out, units=units, max_plots=args.max_plots, title=title)
@@ -225,11 +268,43 @@ def _print_summary(rep: dict[str, Any], mode: str, n_acc: int, html_path: Path) 
               f"({100 * m['rel_error']:+.1f} %)")
     if "bag_damage" in rep:
         print(f"  bag: {rep['bag_loss']['text']}")
+    scores = rep.get("model_scores") or []
+    if scores:
+        _print_scores(scores)
     print(f"report: {html_path}")
 
 
+def _print_scores(scores: list[dict[str, Any]]) -> None:
+    """Per identified mode: each bridge's partner (mode, f, error, MAC); per bridge: RMS error, mean MAC."""
+    head = f"{'identified f [Hz]':>17} {'zeta':>6}"
+    for k, _sc in enumerate(scores):
+        head += f" | {'model ' + str(k + 1) + ': mode':>14} {'f [Hz]':>7} {'error':>8} {'MAC':>4}"
+    print(head)
+    for i, row in enumerate(scores[0]["modes"]):
+        z = row["zeta_id"]
+        line = f"{row['f_id_hz']:>17.4f} {'-' if z is None else format(z, '.4f'):>6}"
+        for sc in scores:
+            m = sc["modes"][i]["model"]
+            line += (f" | {'unpaired':>14} {'':>7} {'':>8} {'':>4}" if m is None else
+                     f" | {str(m['mode']) + ' ' + m['class']:>14} {m['f_model_hz']:>7.4f} "
+                     f"{100 * m['freq_error']:>+7.1f}% {m['mac']:>4.2f}")
+        print(line)
+    for k, sc in enumerate(scores):
+        if sc["n_pairs"]:
+            print(f"model {k + 1} ({sc['bridge']}): {sc['n_pairs']} of {len(sc['modes'])} identified modes "
+                  f"paired, RMS frequency error {100 * sc['rms_freq_error']:.1f} % (largest "
+                  f"{100 * sc['max_abs_freq_error']:.1f} %), mean MAC {sc['mean_mac']:.3f}")
+        else:
+            print(f"model {k + 1} ({sc['bridge']}): no identified mode paired")
+
+
 def main(argv: list[str] | None = None) -> int:
-    args = _parser().parse_args(argv)
+    ap = _parser()
+    args = ap.parse_args(argv)
+    if args.bridge and not args.modes:
+        ap.error("--bridge needs --modes: the modes.json skewwind oma identified from this recording")
+    if args.modes and not args.bridge:
+        ap.error("--modes needs at least one --bridge to score against them")
     pr = _Progress()
     try:
         pr.stage("reading bag")
@@ -241,7 +316,8 @@ def main(argv: list[str] | None = None) -> int:
     if args.json:
         summary = {"report": str(paths["json"]), "html": str(paths["html"]), "predictions": mode,
                    **rep["summary"], "identified_hz": rep.get("identification", {}).get("frequencies"),
-                   "frequency_match": rep.get("frequency_match"), "bag_loss": rep.get("bag_loss")}
+                   "frequency_match": rep.get("frequency_match"), "bag_loss": rep.get("bag_loss"),
+                   "model_scores": rep.get("model_scores")}
         print(json.dumps(summary, indent=1))
     else:
         _print_summary(rep, mode, n_acc, paths["html"])

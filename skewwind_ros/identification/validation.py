@@ -16,7 +16,13 @@ Per channel (sensor id and axis) with a prediction:
 and the natural frequencies identified from the measured accelerations
 (:func:`~skewwind_ros.identification.fdd.identify_frequencies`), matched to the model's.
 
-Public names: :func:`channel_stats`, :func:`wind_bins`, :func:`validate_arrays`.
+A bridge model against the modes identified from the recording (:func:`score_model`: ``skewwind validate
+--bridge``): every identified mode paired with a model mode as the calibration pairs them
+(:func:`~skewwind_ros.identification.calibration.pair_modes`: MAC and frequency distance, Hungarian), its
+frequency error and MAC; the RMS frequency error and mean MAC of the pairs. Scoring the model before and
+after ``skewwind calibrate`` gives the calibration's before/after on the recording.
+
+Public names: :func:`channel_stats`, :func:`wind_bins`, :func:`validate_arrays`, :func:`score_model`.
 """
 
 from __future__ import annotations
@@ -27,9 +33,11 @@ from typing import Any
 
 import numpy as np
 
+from skewwind_ros.identification.calibration import IdentifiedModes, model_shapes, pair_modes
 from skewwind_ros.identification.fdd import csd_matrix, identify_frequencies, match_frequencies
+from skewwind_ros.structure.modal import ModalModel
 
-__all__ = ["channel_stats", "wind_bins", "validate_arrays"]
+__all__ = ["channel_stats", "wind_bins", "validate_arrays", "score_model"]
 
 
 def _peak_freq(f: np.ndarray, P: np.ndarray, fmin: float) -> float | None:
@@ -280,3 +288,57 @@ def _bin_stats(b: Mapping[str, Any], common: Sequence[str], measured: Mapping[st
             row["channels"][c] = {"std_measured": float(np.mean(sm)), "std_predicted": float(np.mean(sp)),
                                   "std_ratio": float(np.mean(sp) / np.mean(sm))}
     return row
+
+
+def score_model(modal: ModalModel, identified: IdentifiedModes, *, label: str | None = None, w_f: float = 1.0,
+                mac_min: float = 0.5, df_max: float = 1.0) -> dict[str, Any]:
+    """A model's modes against identified ones: the pairing of ``skewwind calibrate``, per identified mode.
+
+    Parameters
+    ----------
+    modal : ModalModel
+        The model (any bridge kind; its shapes are evaluated at the identified channels' sensors).
+    identified : IdentifiedModes
+        Modes identified from the recording (``modes.json`` of ``skewwind oma``).
+    label : str, optional
+        Name of the model in the report (default: the bridge id).
+    w_f, mac_min, df_max : float
+        Pairing cost weight and gates (:func:`~skewwind_ros.identification.calibration.pair_modes`).
+
+    Returns
+    -------
+    dict
+        JSON-ready: ``bridge``, ``n_modes``, ``modes`` (per identified mode: ``f_id_hz``, ``zeta_id``, and
+        ``model``: its partner's 1-based ``mode``, ``class``, ``f_model_hz``, ``freq_error`` =
+        (f_model - f_id) / f_id, ``mac``, ``zeta_model``; None when unpaired), ``n_pairs``,
+        ``rms_freq_error``, ``max_abs_freq_error``, ``mean_mac`` (None without a pair),
+        ``paired_model_hz`` (the partners' frequencies, ascending).
+
+    Raises
+    ------
+    ValueError
+        When no identified channel is a sensor of the model's bridge.
+    """
+    phi = model_shapes(modal, identified.channels)
+    if not np.isfinite(phi).all(axis=1).any():
+        raise ValueError(f"bridge {modal.bridge.id!r} has none of the identified channels' sensors "
+                         f"({sorted({c.split('/')[0] for c in identified.channels})})")
+    p = pair_modes(modal.freqs_hz, phi, identified.f_hz, identified.shapes, w_f=w_f, mac_min=mac_min,
+                   df_max=df_max)
+    modes = []
+    for k in range(len(identified)):
+        hit = np.flatnonzero(p.ident == k)
+        z = identified.zeta[k]
+        row: dict[str, Any] = {"f_id_hz": float(identified.f_hz[k]),
+                               "zeta_id": float(z) if np.isfinite(z) else None, "model": None}
+        if hit.size:
+            j, m = int(hit[0]), int(p.model[hit[0]])
+            row["model"] = {"mode": m + 1, "class": str(modal.classes[m]),
+                            "f_model_hz": float(modal.freqs_hz[m]), "freq_error": float(p.df[j]),
+                            "mac": float(p.mac[j]), "zeta_model": float(modal.zeta[m])}
+        modes.append(row)
+    return {"bridge": label or modal.bridge.id, "n_modes": int(modal.n_modes), "modes": modes,
+            "n_pairs": len(p), "rms_freq_error": float(np.sqrt(np.mean(p.df ** 2))) if len(p) else None,
+            "max_abs_freq_error": float(np.abs(p.df).max()) if len(p) else None,
+            "mean_mac": float(p.mac.mean()) if len(p) else None,
+            "paired_model_hz": sorted(float(modal.freqs_hz[m]) for m in p.model)}

@@ -8,7 +8,6 @@ structure node's batched table ``/skewwind/predicted/sensors`` (PointCloud2, Gs 
 or lockstep block: a callback carries every sensor's samples). The anemometer topics
 ``/skewwind/anemometer/<id>`` of the twin bridge give the windows' wind tag. Publishes per closed window
 (stream time):
-Publishes per closed window (stream time):
 
 * ``/skewwind/modal/modes`` (std_msgs/String, JSON): the window's modes (f, zeta, uncertainties, shape), each
   with its pairing with the model's modes (MAC, frequency error) and its track id, the window's mean wind;
@@ -18,7 +17,8 @@ Publishes per closed window (stream time):
   WARN while it drifts beyond its uncertainty, OK otherwise;
 
 and on /diagnostics the items ``input`` (bad samples dropped and named), ``window`` (the last window's
-outcome; its diagnostics), ``drift`` and ``worker`` (a window skipped because the OMA fell behind).
+outcome; its diagnostics), ``drift``, ``worker`` (a window skipped because the OMA fell behind) and
+``stream`` (the samples taken in).
 
 Ingestion costs no Python code per message: an Imu subscription is serialized (``raw=True``) and its
 callback is the list's own ``append``; every ``flush_period_s`` the buffered messages are read at once from

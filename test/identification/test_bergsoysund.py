@@ -6,6 +6,7 @@ from __future__ import annotations
 import json
 from pathlib import Path
 import re
+import shlex
 import signal
 import subprocess
 import sys
@@ -25,8 +26,31 @@ BERG_NPZ = BERG / "NTNU142M-2014-11-16_11-02-45_low.npz"
 CLI = [sys.executable, "-m", "skewwind_ros.cli.main"]
 
 
-def _cli(*args, env=None, timeout=600):
-    return subprocess.run([*CLI, *map(str, args)], capture_output=True, text=True, timeout=timeout, env=env)
+def _cli(*args, env=None, timeout=600, cwd=None):
+    return subprocess.run([*CLI, *map(str, args)], capture_output=True, text=True, timeout=timeout, env=env,
+                          cwd=cwd)
+
+
+README = Path(__file__).resolve().parents[2] / "README.md"
+DEMO_MARK = "<!-- tested: test/identification/test_bergsoysund.py"
+
+
+def readme_demo() -> list[list[str]]:
+    """The skewwind commands of the README's Bergsoysund demo block (the bash block after DEMO_MARK), as
+    argument lists, the recording's folder resolved to where it is."""
+    lines = README.read_text().splitlines()
+    start = next(k for k, ln in enumerate(lines) if ln.startswith(DEMO_MARK))
+    assert lines[start + 1].startswith("```bash"), lines[start + 1]
+    end = next(k for k in range(start + 2, len(lines)) if lines[k].startswith("```"))
+    text = "\n".join(lines[start + 2:end]).replace("\\\n", " ")
+    cmds = []
+    for ln in text.splitlines():
+        tok = shlex.split(ln, comments=True)
+        if not tok:
+            continue
+        assert tok[:3] == ["./dev", "sh", "skewwind"], ln
+        cmds.append([t.replace("../shared/data/bergsoysund", str(BERG)) for t in tok[3:]])
+    return cmds
 
 
 class _Recorder:
@@ -117,14 +141,40 @@ def test_import_replay_validate_oma_with_no_remaps(ros_env, tmp_path):
     summ = json.loads(val.stdout)
     assert len(summ["identified_hz"]) == 4 and all(0 < f <= 2.0 for f in summ["identified_hz"])
 
+    # the README's demo (its import is the one above): oma, calibrate, validate the calibrated twin
+    demo = readme_demo()
+    assert [c[0] for c in demo] == ["import", "oma", "calibrate", "validate"]
+    done = {}
+    for cmd in demo[1:]:
+        done[cmd[0]] = r = _cli(*cmd, cwd=tmp_path)
+        assert r.returncode == 0, f"skewwind {shlex.join(cmd)}:\n{r.stdout}\n{r.stderr}"
+
     # oma of the imported bag: the dead sensors are named, never a mode from them
-    oma = _cli("oma", bag, "-o", tmp_path / "oma", "--fmin", "0.05", "--fmax", "2.0", "--block-rows", "30",
-               "--max-order", "60")
-    assert oma.returncode == 0, oma.stderr
-    res = json.loads((tmp_path / "oma" / "modes.json").read_text())
-    assert (tmp_path / "oma" / "stabilisation.png").stat().st_size > 10_000
+    oma_dir = tmp_path / demo[1][demo[1].index("-o") + 1]
+    res = json.loads((oma_dir / "modes.json").read_text())
+    assert (oma_dir / "stabilisation.png").stat().st_size > 10_000
     assert all(any(d.startswith(f"{s}/") and "dead channel" in d for d in res["diagnostics"]) for s in dead)
     assert not any(c.split("/")[0] in dead for c in res["channels"])
     modes = res["modes"]
     assert len(modes) >= 3 and all(0.05 < m["f_hz"] < 2.0 and 0 < m["zeta"] < 0.1 for m in modes)
     assert sum(m["f_std_hz"] is not None for m in modes) >= 3
+
+    # calibrate: fewer errors after; validate scores the approximate model and its calibrated files against
+    # the recording's modes, and plots only the last one's paired modes in the band
+    cal = json.loads(next((tmp_path / "berg_cal").glob("*_report.json")).read_text())
+    assert cal["after"]["rms_freq_error"] < cal["before"]["rms_freq_error"]
+    val_dir = tmp_path / demo[3][demo[3].index("-o") + 1]
+    rep = json.loads((val_dir / "report.json").read_text())
+    scores = rep["model_scores"]
+    assert [s["bridge"] for s in scores] == [demo[3][k + 1] for k, t in enumerate(demo[3]) if t == "--bridge"]
+    assert len(scores) >= 2 and all(len(s["modes"]) == len(modes) for s in scores)
+    before, after = scores[0], scores[-1]
+    assert before["rms_freq_error"] == pytest.approx(cal["before"]["rms_freq_error"], rel=1e-6)
+    assert after["n_pairs"] >= before["n_pairs"] - 1 and after["rms_freq_error"] < before["rms_freq_error"]
+    f_top = float(demo[3][demo[3].index("--fmax-id") + 1])
+    assert rep["model_frequencies"] == [f for f in after["paired_model_hz"] if f <= f_top]
+    assert 0 < len(rep["model_frequencies"]) <= len(modes)
+    assert (val_dir / "identification.png").stat().st_size > 10_000
+    out = done["validate"].stdout
+    assert f"RMS frequency error {100 * after['rms_freq_error']:.1f} %" in out, out
+    assert "bridge 1/" in done["validate"].stderr and "writing" in done["validate"].stderr

@@ -13,6 +13,7 @@ import pytest
 
 from skewwind_ros.identification.calibrated_files import write_calibrated
 from skewwind_ros.identification.calibration import (
+    IdentifiedModes,
     apply_factors,
     calibrate,
     load_identified,
@@ -205,3 +206,31 @@ def test_fewer_pairs_than_parameters_is_refused(small, tmp_path):
     ident = load_identified(_identified_json(tmp_path / "modes.json", small, TRUE, n=2))
     with pytest.raises(ValueError, match="2 paired mode"):
         calibrate(small, ident, PARAMS)
+
+
+def test_validation_scores_the_model_before_and_after_as_the_calibration_does(small, tmp_path):
+    """score_model (skewwind validate --bridge) of the initial model and of both written levels: the
+    calibration's own before/after pairs, errors and MACs; the modal level carries the identified
+    frequencies. A bridge without the identified sensors is named."""
+    from skewwind_ros.identification.validation import score_model
+
+    ident = load_identified(_identified_json(tmp_path / "modes.json", small, TRUE, n=10, noise_f=1e-3,
+                                             noise_shape=0.02, seed=3))
+    res = calibrate(small, ident, PARAMS, n_modes=20)
+    modal_yaml, _npz, fe_yaml = write_calibrated(res, tmp_path / "out" / "cal.yaml")
+    s = res.summary()
+    before = score_model(modal_model(load_bridge(small), 20), ident, df_max=0.5)
+    after = score_model(modal_model(load_bridge(fe_yaml), 20), ident, df_max=0.5)
+    modal = score_model(modal_model(load_bridge(modal_yaml), 20), ident, label="modal level", df_max=0.5)
+    for got, want, p in ((before, s["before"], res.before), (after, s["after"], res.after)):
+        assert got["n_pairs"] == want["n_pairs"] == 10
+        assert got["rms_freq_error"] == pytest.approx(want["rms_freq_error"], rel=1e-9)
+        assert got["mean_mac"] == pytest.approx(want["mean_mac"], rel=1e-9)
+        assert [m["model"]["mode"] - 1 for m in got["modes"]] == p.model.tolist()
+    assert modal["bridge"] == "modal level" and modal["rms_freq_error"] < 1e-9
+    assert modal["paired_model_hz"] == pytest.approx(sorted(ident.f_hz))
+    assert json.dumps(before)  # JSON-ready
+    elsewhere = IdentifiedModes(f_hz=np.array([0.5]), zeta=np.array([0.01]), f_std_hz=np.array([np.nan]),
+                                shapes=np.ones((2, 1), complex), channels=["Q1/y", "Q2/z"])
+    with pytest.raises(ValueError, match="none of the identified channels' sensors"):
+        score_model(modal_model(load_bridge(small), 5), elsewhere)
