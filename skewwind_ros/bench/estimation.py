@@ -70,11 +70,6 @@ def main(argv: list[str] | None = None) -> int:
     kf.smooth(y)
     t_smooth = time.perf_counter() - t0
     rss_gb = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1e6  # kB on Linux
-    kf.dtype = np.dtype(np.float32)  # the same gains: only the recursions' precision differs
-    t0 = time.perf_counter()
-    kf.smooth(y)
-    t_smooth32 = time.perf_counter() - t0
-    kf.dtype = np.dtype(np.float64)
     n_base = 20 if args.quick else 100
     cf = CovarianceFilter(model)
     t0 = time.perf_counter()
@@ -92,7 +87,7 @@ def main(argv: list[str] | None = None) -> int:
     print(f"  filter (streaming, one sample per call): {t_live * 1e6:.1f} us/step = "
           f"{model.dt / t_live:.0f}x real time")
     print(f"  smoother (filter + RTS pass): {t_smooth:.2f} s for {hours:g} h (target <= 10 s for 1 h); "
-          f"peak RSS {rss_gb:.2f} GB (target < 4 GB); with float32 recursions {t_smooth32:.2f} s")
+          f"peak RSS {rss_gb:.2f} GB (target < 4 GB)")
     print(f"  baseline: time-varying covariance filter {t_base * 1e3:.1f} ms/step = "
           f"{model.dt / t_base:.1f}x real time; steady state is {t_base / per_step:.0f}x faster (batch), "
           f"{t_base / t_live:.0f}x (streaming); storing its covariances for {hours:g} h would take "

@@ -118,17 +118,10 @@ class SteadyStateFilter:
     model : EstimatorModel
     keep : sequence of int, optional
         Channels used (default all; a held-out sensor is left out here).
-    dtype : float64 or float32
-        Precision of the two per-step recursions (``float32`` halves the memory traffic of the ``n x n``
-        product, about 2x faster; the recursions are contractive, so the rounding does not accumulate:
-        relative differences about 1e-6). Gains, covariances and everything else stay float64.
     """
 
-    def __init__(self, model: EstimatorModel, keep: Sequence[int] | None = None, dtype=np.float64):
+    def __init__(self, model: EstimatorModel, keep: Sequence[int] | None = None):
         self.model = model
-        self.dtype = np.dtype(dtype)
-        if self.dtype not in (np.dtype(np.float64), np.dtype(np.float32)):
-            raise ValueError(f"dtype must be float64 or float32, got {dtype!r}")
         self.keep = np.arange(len(model.channels)) if keep is None else np.asarray(keep, int)
         self._gains: dict[bytes, SteadyStateGain] = {}
         self.gain = self.gain_for(np.ones(self.keep.size, bool))
@@ -172,7 +165,7 @@ class SteadyStateFilter:
             Fs.append(g.F)
         x = np.zeros(n) if x0 is None else np.asarray(x0, float)
         X[0] += Fs[inv[0]] @ x
-        _recursion(Fs if len(Fs) > 1 else Fs[0], inv, X, 1, n_t, self.dtype)
+        _recursion(Fs if len(Fs) > 1 else Fs[0], inv, X, 1, n_t)
         return self._innovations(y, X, present, pat, inv, x0)
 
     def _innovations(self, y, X, present, pat, inv, x0) -> FilterResult:
@@ -217,7 +210,7 @@ class SteadyStateFilter:
         xs = X[-1].copy()  # x_s[n-1] = x_f[n-1]
         X -= X @ (J @ Phi).T  # b[k] = x_f[k] - J Phi x_f[k], in place: x_s[k] = J x_s[k+1] + b[k]
         X[-1] = xs
-        _recursion(J, None, X, X.shape[0] - 2, -1, self.dtype)
+        _recursion(J, None, X, X.shape[0] - 2, -1)
         res.x = X
         return res
 
@@ -228,21 +221,16 @@ class SteadyStateFilter:
         return np.sqrt(np.maximum(np.einsum("ij,jk,ik->i", rows, P, rows, optimize=True), 0.0))
 
 
-def _recursion(M, inv, X: np.ndarray, start: int, stop: int, dtype) -> None:
+def _recursion(M, inv, X: np.ndarray, start: int, stop: int) -> None:
     """In place ``X[k] += M X[k -+ 1]`` for k from ``start`` towards ``stop`` (exclusive; forwards if
     ``stop > start``); ``M`` one matrix, or a list indexed by ``inv[k]``. One BLAS ``gemv`` into a buffer
-    and one add per step, no allocation (about 1.6x faster than ``x = M @ x``)."""
+    and one add per step, no allocation (1.6x faster than ``x = M @ x`` here; float32 recursions were
+    measured slower overall, the conversions of the n_t x n arrays included)."""
     step = 1 if stop > start else -1
     single = not isinstance(M, list)
-    if np.dtype(dtype) != X.dtype:
-        Y = X.astype(dtype)
-        _recursion(M.astype(dtype) if single else [m.astype(dtype) for m in M], inv, Y, start, stop, dtype)
-        X[:] = Y
-        return
-    Ms = M if single else None
     buf = np.empty(X.shape[1], X.dtype)
     for k in range(start, stop, step):
-        np.dot(Ms if single else M[inv[k]], X[k - step], out=buf)
+        np.dot(M if single else M[inv[k]], X[k - step], out=buf)
         X[k] += buf
 
 

@@ -168,12 +168,3 @@ def test_bad_inputs_are_named(section):
     with pytest.raises(ValueError, match="tau_s"):
         unknown_input_load_model(flat_load_model(section), section, tau_s=0.0)
 
-
-def test_float32_recursions_match_float64(section):
-    m = _model(section)
-    y = np.random.default_rng(3).normal(size=(3000, len(m.channels))) * 0.01
-    a = SteadyStateFilter(m).smooth(y).x
-    b = SteadyStateFilter(m, dtype=np.float32).smooth(y).x
-    assert np.abs(a - b).max() <= 1e-4 * np.abs(a).max()
-    with pytest.raises(ValueError, match="dtype"):
-        SteadyStateFilter(m, dtype=np.int32)
