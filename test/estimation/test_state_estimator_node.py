@@ -1,5 +1,6 @@
 """The state_estimator node as a process: twin-generated Imu and GNSS samples in, estimated response tables
-with standard deviations out, a sensor that goes silent named and left out (every process cleaned up)."""
+with standard deviations out, a sensor that goes silent named and left out, the model re-solved at the
+anemometers' mean wind (every process cleaned up)."""
 
 from __future__ import annotations
 
@@ -42,12 +43,12 @@ def test_state_estimator_node_publishes_estimates_and_names_a_dead_sensor(ros_en
         TABLES,
         sensor_topic,
     )
-    from skewwind_ros.msgs import DiagnosticArray, Imu, PointCloud2, PointStamped, qos
+    from skewwind_ros.msgs import DiagnosticArray, Imu, PointCloud2, PointStamped, Vector3Stamped, qos
 
     cfg_path = small_config(tmp_path)
     L, acc, dis = _twin_samples(cfg_path)
     args = node_args(cfg_path, mode="lockstep", dead_after_s=1.0, late_s=0.5, nis_window_s=5.0,
-                     nodes_every=10, virtual_sensors="mid@2500.0,edge@1000.0@14.0@0.0")
+                     nodes_every=10, virtual_sensors="mid@2500.0,edge@1000.0@14.0@0.0", wind_window_s=5.0)
     with supervised([{"name": "state_estimator", "node": "state_estimator", "args": args}], ros_env,
                     tmp_path) as (sup, log), ros_node(ros_env) as (node, ex):
         est, nodes, diags = [], [], []
@@ -56,8 +57,10 @@ def test_state_estimator_node_publishes_estimates_and_names_a_dead_sensor(ros_en
         node.create_subscription(DiagnosticArray, DIAGNOSTICS_TOPIC, diags.append, qos.RELIABLE)
         pubs = {s.id: node.create_publisher(Imu if s.kind == "accelerometer" else PointStamped,
                                             sensor_topic(s.kind, s.id), qos.LOCKSTEP) for s in L.sensors}
-        assert spin_until(ex, lambda: all(p.get_subscription_count() >= 1 for p in pubs.values()), 120.0), \
-            log.getvalue()
+        wpubs = [node.create_publisher(Vector3Stamped, sensor_topic("anemometer", a.id), qos.LOCKSTEP)
+                 for a in L.anemometers]
+        assert spin_until(ex, lambda: all(p.get_subscription_count() >= 1 for p in [*pubs.values(), *wpubs]),
+                          120.0), log.getvalue()
         t0 = 10**12
         for k in range(N_STEPS):
             t_ns = t0 + k * 50_000_000
@@ -67,6 +70,8 @@ def test_state_estimator_node_publishes_estimates_and_names_a_dead_sensor(ros_en
                 m = msgs.imu_from_accel(acc[k, j], t_ns, s.id) if s.kind == "accelerometer" else \
                     msgs.point_stamped(dis[k, j], t_ns, "bridge")
                 pubs[s.id].publish(m)
+            for w in wpubs:  # the measured mean wind: 20 m/s from the west (the config's is 30 m/s)
+                w.publish(msgs.vector3_stamped([20.0, 0.0, 0.0], t_ns, "enu"))
             if k % 20 == 0:
                 ex.spin_once(timeout_sec=0.0)
 
@@ -77,7 +82,11 @@ def test_state_estimator_node_publishes_estimates_and_names_a_dead_sensor(ros_en
         def rows():
             return sum(m.height for m in est)
 
-        ok = spin_until(ex, lambda: rows() >= N_STEPS - 40 and nodes and named_dead(), 150.0)
+        def resolved():  # the model re-solved at the measured mean wind, in its worker thread
+            return any(s.name == "skewwind/state_estimator/model" and "mean wind 20.0 m/s from 270.0 deg"
+                       in s.message for d in diags for s in d.status)
+
+        ok = spin_until(ex, lambda: rows() >= N_STEPS - 40 and nodes and named_dead() and resolved(), 150.0)
         assert ok, f"{rows()} rows, {len(nodes)} node tables\n{log.getvalue()[-3000:]}"
         assert sup.procs["state_estimator"].popen.poll() is None
     fields = TABLES[ESTIMATED_SENSORS_TOPIC].fields
