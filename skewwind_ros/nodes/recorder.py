@@ -81,6 +81,23 @@ def _regex_ok(v: str) -> str | None:
     return None
 
 
+def _provenance(config: str, seed: int, bridge: str) -> dict[str, str]:
+    """The bag's provenance from the recorder's parameters (the config file hashed, named by
+    :func:`config_label`: nothing machine-specific)."""
+    cfg = None
+    if config:
+        p = Path(config)
+        if not p.is_file():
+            raise ValueError(f"recorder: parameter 'config_file': no such file {config!r}")
+        cfg = p.read_bytes()
+    prov = provenance(config=cfg, seed=None if seed < 0 else seed, bridge_id=bridge or None,
+                      recorder="skewwind_ros recorder node")
+    if cfg is not None:
+        prov["config_file"] = config_label(config)
+        prov["config_sha256"] = hashlib.sha256(cfg).hexdigest()
+    return prov
+
+
 class Recorder(Node):
     """Record matching topics into a bag (see module docstring)."""
 
@@ -127,17 +144,7 @@ class Recorder(Node):
         self._bridge_param = bool(bridge)
         self._re = re.compile(self.regex) if self.regex else None
         self._ex = re.compile(self.exclude) if self.exclude else None
-        cfg = None
-        if config:
-            p = Path(config)
-            if not p.is_file():
-                raise ValueError(f"recorder: parameter 'config_file': no such file {config!r}")
-            cfg = p.read_bytes()
-        prov = provenance(config=cfg, seed=None if seed < 0 else seed, bridge_id=bridge or None,
-                          recorder="skewwind_ros recorder node")
-        if cfg is not None:
-            prov["config_file"] = config_label(config)
-            prov["config_sha256"] = hashlib.sha256(cfg).hexdigest()
+        prov = _provenance(config, seed, bridge)
         try:
             self.writer = BagWriter(self.output, compression=comp, chunk_size=chunk,
                                     chunk_interval_s=interval,

@@ -19,7 +19,7 @@ from bag_fixtures import write_bag  # noqa: E402
 from test_bag_replay import _start_recorder  # noqa: E402
 
 from skewwind_ros.bag.reader import BagReader  # noqa: E402
-from skewwind_ros.contract import CLOCK_TOPIC, DESCRIPTION_TOPIC, sensor_topic  # noqa: E402
+from skewwind_ros.contract import CLOCK_TOPIC, DESCRIPTION_TOPIC, DIAGNOSTICS_TOPIC, sensor_topic  # noqa: E402
 
 HERE = Path(__file__).parent
 CLI = [sys.executable, "-m", "skewwind_ros.cli.main"]
@@ -69,7 +69,7 @@ class _Proc:
 @pytest.mark.timeout(300)
 def test_record_all_with_exclude_topics_and_exclude_regex(ros_env, tmp_path):
     out = tmp_path / "rec"
-    rec = _Proc([*CLI, "record", "-a", "--exclude-topics", "/t/b", "/diagnostics", "--exclude-regex",
+    rec = _Proc([*CLI, "record", "-a", "--exclude-topics", "/t/b", DIAGNOSTICS_TOPIC, "--exclude-regex",
                  "^/u/b$", "-o", str(out), "--chunk-interval-s", "0.2"], ros_env)
     try:
         rec.wait_line("recording to")
