@@ -2,6 +2,7 @@
 structure:
   ros__parameters:
     per_sample_topics: true     # /skewwind/predicted/{accelerometer,gnss}/<id>, one sample per message
+    per_sample_decimation: 5    # ... of every 5th sample (4 Hz at 20 Hz: plotting; the batched tables hold all)
     nodes_decimation: 1         # publish /skewwind/predicted/nodes every N-th block (0 = never)
     latency_warn_s: 0.050       # [s] live: WARN when the p99 sample -> prediction age (60 s) exceeds the machine
                                 # floor by this (the pipeline's own work: 3 hops, BENCHMARKS.md ## twin)

@@ -88,7 +88,9 @@ def _lockstep_spec(cfg: TwinConfig, cfg_path: str, args, out: Path) -> dict:
     """The supervisor's spec of the four node processes in lockstep (logs in ``out/logs``)."""
     common = ["-p", "mode:=lockstep", "-p", f"config:={cfg_path}", "-p", f"seed:={cfg.seed}",
               "-p", f"aero_mode:={cfg.aero.mode}"]
-    per_sample = "true" if args.per_sample_topics else "false"
+    # per-sensor topics on, at the node files' plotting rate (every 5th sample), or every sample
+    per_sample = ["-p", "per_sample_topics:=true"] + (["-p", "per_sample_decimation:=1"]
+                                                      if args.per_sample_topics else [])
     # non-linear: aero_forces and structure pass every step back and forth, one at a time; on one CPU their
     # wake-ups stay local (nodes/supervisor.py, cpus): ~10 % faster. Linear: they overlap, leave them free.
     chain = feedback_pair_cpus() if cfg.aero.mode == "nonlinear" else {}
@@ -98,13 +100,13 @@ def _lockstep_spec(cfg: TwinConfig, cfg_path: str, args, out: Path) -> dict:
         "restart": {"max_restarts": 3, "backoff_s": 0.5},
         "nodes": [
             {"name": "anemometer", "node": "anemometer", "required": True,
-             "args": common + ["-p", "exit_when_done:=true", "-p", f"per_sample_topics:={per_sample}",
+             "args": common + ["-p", "exit_when_done:=true", *per_sample,
                                "-p", f"duration_s:={cfg.n_steps * cfg.dt}", "-p", "gap_timeout_s:=30.0",
                                "-p", f"window:={args.window}",
                                "-p", "expected_nodes:=[aero_forces,structure,flutter_monitor,skewwind_run]"]},
             {"name": "aero_forces", "node": "aero_forces", "args": common, **chain},
             {"name": "structure", "node": "structure", **chain,
-             "args": common + ["-p", f"per_sample_topics:={per_sample}", "-p", "nodes_decimation:=0"]},
+             "args": common + [*per_sample, "-p", "nodes_decimation:=0"]},
             {"name": "flutter_monitor", "node": "flutter_monitor", "args": common},
         ],
     }
@@ -490,7 +492,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--aero-mode", choices=("linear", "nonlinear"), help="aerodynamic coupling")
     ap.add_argument("--out", default="skewwind_out", help="output folder (default ./skewwind_out)")
     ap.add_argument("--per-sample-topics", action="store_true",
-                    help="also publish the per-sensor topics (one sample per message; slower)")
+                    help="per-sensor topics at every sample (default: every 5th, a plotting rate; "
+                         "slower)")
     ap.add_argument("--window", type=positive_int, default=8, help="lockstep blocks in flight (default 8)")
     ap.add_argument("--timeout-s", type=positive_float, default=1800.0,
                     help="give up after this wall time [s]")

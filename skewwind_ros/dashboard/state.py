@@ -147,16 +147,23 @@ class DashboardState:
         return ws
 
     def _origin_ok(self, key, origin: str) -> bool:
-        """Per-sample topics take precedence over batched tables for the same stream (no double counting).
+        """A stream's batched table takes precedence over its per-sample topic (no double counting).
 
-        A stream fed by a table switches to its per-sample topic when that appears; table rows for a stream
-        that has a per-sample topic are ignored (they are the same samples).
+        The twin publishes the per-sample topics decimated (``per_sample_decimation``, a plotting rate) beside
+        tables holding every sample: a stream fed by its per-sample topic switches to the table when that
+        appears, and per-sample messages of a stream that has a table are ignored (they are a subset of its
+        rows). A stream without a table (measured data: replay, field import) keeps its per-sample topic.
         """
         have = self._origin.get(key)
-        if have is None or have == origin:
-            self._origin[key] = origin
-            return True
-        if origin == "topic":  # the per-sample topic appeared: it wins from now on
+        if have is not None and have != origin and origin == "table":
+            # the table's rows include the samples already taken from the topic: start the stream afresh
+            if key[0] == "wind":
+                self._wind.pop(key[1], None)
+                self._hist.pop(f"wind/{key[1]}", None)
+            else:
+                self._resp.pop(key, None)
+                self._hist.pop(f"{key[0]}/{key[2]}/{key[1]}", None)
+        if have is None or have == origin or origin == "table":
             self._origin[key] = origin
             return True
         return False

@@ -105,6 +105,9 @@ class AnemometerNode(TwinNode):
         self.exit_when_done = param(self, "exit_when_done", "exit once the run is complete")
         self.per_sample = param(self, "per_sample_topics",
                                   "also publish /skewwind/anemometer/<id> one sample per message")
+        self.per_sample_every = param(self, "per_sample_decimation", "per-sample topics: only the samples "
+                                      "whose step index is a multiple of N (1 = every sample)",
+                                      range=(1, 100000))
         self.silent_s = param(self, "silent_timeout_s", "measured source: silence before a sensor is "
                                 "degraded", unit="s", range=(0.01, 3600.0))
         self.recon = param(self, "reconstruction", "measured source: element field from the "
@@ -189,6 +192,8 @@ class AnemometerNode(TwinNode):
         if self.per_sample:
             for k in range(n):
                 t = t0_ns + k * self.dt_ns
+                if round(t / self.dt_ns) % self.per_sample_every:
+                    continue
                 for j, i in enumerate(self.ids):
                     self.pub_sensor[i].publish(msgs.vector3_stamped(anem[k, j], t, "enu"))
         self.output_resumed()

@@ -4,7 +4,8 @@ Subscribes ``/skewwind/forces/elements``. Publishes, per received block (rows = 
 
 * ``/skewwind/predicted/accelerometer/<id>`` (sensor_msgs/Imu, dynamic acceleration, gravity removed) and
   ``/skewwind/predicted/gnss/<id>`` (PointStamped, mean + dynamic displacement in ``bridge``), one sample per
-  message, the types the field sensors use (parameter ``per_sample_topics``);
+  message, the types the field sensors use (parameter ``per_sample_topics``), every
+  ``per_sample_decimation``-th sample (a plotting rate; the batched table has every sample);
 * ``/skewwind/predicted/sensors`` and ``/skewwind/predicted/nodes`` (batched PointCloud2 tables);
 * ``/skewwind/structure/motion`` (element motion at the block's last sample: the feedback of the
   non-linear mode and the step-completion signal of the lockstep protocol);
@@ -116,6 +117,9 @@ class StructureNode(TwinNode):
         super().__init__(name, stop, **kw)
         self.per_sample = param(self, "per_sample_topics",
                                   "publish per-sensor Imu/PointStamped topics (one sample per message)")
+        self.per_sample_every = param(self, "per_sample_decimation", "per-sample topics: only the samples "
+                                      "whose step index is a multiple of N (1 = every sample)",
+                                      range=(1, 100000))
         self.nodes_every = param(self, "nodes_decimation", "publish /skewwind/predicted/nodes every "
                                    "N-th "
                                    "block (0 = never)", range=(0, 100000))
@@ -313,6 +317,8 @@ class StructureNode(TwinNode):
         if self.per_sample:
             for k in range(n):
                 t = t0 + k * self.dt_ns
+                if round(t / self.dt_ns) % self.per_sample_every:
+                    continue
                 for sid, pub, j in self.acc:
                     pub.publish(msgs.imu_from_accel(out.sensor_accel_local[k, j], t, sid))
                 for _sid, pub, j in self.gnss:

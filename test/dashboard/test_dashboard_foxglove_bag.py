@@ -1,7 +1,8 @@
 """The shipped Foxglove layout against recorded bags: every panel's topic is in a bag of a real twin run
-(lockstep node processes, recorded by the recorder node) with messages, and every message path resolves
-through the bag's own message definitions (rosbags) to a field, numeric for every Plot path. Measured-sensor
-paths (field data, not produced by the twin) are checked against the project's sample bag (bags/sample)."""
+(default options, so the per-sensor topics at the plotting rate; lockstep node processes, recorded by the
+recorder node) with messages, and every message path resolves through the bag's own message definitions
+(rosbags) to a field, numeric for every Plot path. Measured-sensor paths (field data, not produced by the
+twin) are checked against the project's sample bag (bags/sample)."""
 
 from __future__ import annotations
 
@@ -12,26 +13,35 @@ import signal
 import subprocess
 import sys
 
+import numpy as np
 import pytest
 
-from skewwind_ros.contract import FLUTTER_NUMBER_TOPICS, NAMESPACE
+from skewwind_ros.contract import FLUTTER_NUMBER_TOPICS, NAMESPACE, sensor_topic
 from skewwind_ros.dashboard.foxglove import NUMERIC_TYPES, message_paths, path_field_type
+from skewwind_ros.twin import load_twin_config
 
 ROOT = Path(__file__).resolve().parents[2]
 SHIPPED = ROOT / "config" / "foxglove" / "skewwind.json"
 SAMPLE_BAG = ROOT / "bags" / "sample"
 
 
-def _bag_types(bag: Path):
+def _bag_types(bag: Path, stamps_of: tuple[str, ...] = ()):
+    """(topic -> type of the topics with messages, the bag's fielddefs, the flutter numbers, header stamps
+    [ns] of the ``stamps_of`` topics)."""
     from rosbags.highlevel import AnyReader  # lazy: rosbags is a test dependency
 
     with AnyReader([bag]) as r:
         types = {c.topic: c.msgtype for c in r.connections if c.msgcount > 0}
+        stamps: dict[str, list[int]] = {}
+        conns = [c for c in r.connections if c.topic in stamps_of]
+        for c, _, raw in r.messages(conns) if conns else ():
+            h = r.deserialize(raw, c.msgtype).header.stamp
+            stamps.setdefault(c.topic, []).append(h.sec * 10**9 + h.nanosec)
         numbers: dict[str, list[float]] = {}
         conns = [c for c in r.connections if c.topic in FLUTTER_NUMBER_TOPICS.values()]
         for c, _, raw in r.messages(conns) if conns else ():  # (no connections would mean all of them)
             numbers.setdefault(c.topic, []).append(r.deserialize(raw, c.msgtype).data)
-        return types, dict(r.typestore.fielddefs), numbers
+        return types, dict(r.typestore.fielddefs), numbers, stamps
 
 
 def _measured(path: str) -> bool:
@@ -68,8 +78,9 @@ def test_every_panel_path_is_in_a_twin_bag_and_numeric_where_plotted(ros_env, tm
         while line and "recording to" not in line:
             line = rec.stdout.readline()
         assert "recording to" in line, "the recorder did not start"
+        # default run: the per-sensor topics at the plotting rate (every 5th sample)
         run = subprocess.run([sys.executable, "-m", "skewwind_ros.cli.main", "run", "--duration", "12",
-                              "--spinup", "3", "--per-sample-topics", "--out", str(tmp_path / "out")],
+                              "--spinup", "3", "--out", str(tmp_path / "out")],
                              env=ros_env, capture_output=True, text=True, timeout=360)
         assert run.returncode == 0, run.stdout[-2000:] + run.stderr[-2000:]
     finally:
@@ -77,8 +88,9 @@ def test_every_panel_path_is_in_a_twin_bag_and_numeric_where_plotted(ros_env, tm
             rec.send_signal(signal.SIGINT)
         out = rec.communicate(timeout=60)[0]
     assert rec.returncode == 0, out[-3000:]
-    types, fd, numbers = _bag_types(bag)
-    s_types, s_fd, _ = _bag_types(SAMPLE_BAG)
+    per_sample = (sensor_topic("anemometer", "W1"), sensor_topic("accelerometer", "A1W", predicted=True))
+    types, fd, numbers, stamps = _bag_types(bag, per_sample)
+    s_types, s_fd, _, _ = _bag_types(SAMPLE_BAG)
     doc = json.loads(SHIPPED.read_text())
     checked = 0
     for pid, path, numeric in message_paths(doc):
@@ -93,3 +105,9 @@ def test_every_panel_path_is_in_a_twin_bag_and_numeric_where_plotted(ros_env, tm
         vals = numbers.get(topic, [])
         assert len(vals) >= 12 and not any(math.isnan(v) for v in vals), (topic, vals[:5])
     assert all(v > 0 for v in numbers[FLUTTER_NUMBER_TOPICS["U_mean_mps"]])
+    # decimated per-sensor topics: every 5th step of the 20 Hz twin, none missing in between
+    dt = int(round(load_twin_config().dt * 1e9))
+    for topic in per_sample:
+        st = np.asarray(stamps[topic])
+        assert st.size >= 40 and set(np.round(st / dt).astype(int) % 5) == {0}, topic
+        assert set(np.diff(st)) <= {5 * dt - 1, 5 * dt, 5 * dt + 1}, (topic, sorted(set(np.diff(st)))[:5])

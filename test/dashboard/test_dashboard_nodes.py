@@ -24,7 +24,7 @@ SPEC = {
                  "direction_from_deg": 216.87, "message": "margin low"}],
     "flutter_hz": 4.0,
     "nan_wind_once": "A1", "nan_wind_tick": 50,
-    "table_block": 5,  # the batched tables too (per-sample topics take precedence: no double counting)
+    "table_block": 5,  # the batched tables too (they take precedence: no double counting)
 }
 
 

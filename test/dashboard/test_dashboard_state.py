@@ -298,13 +298,17 @@ def test_sensor_table_turns_acceleration_into_sensor_axes():
     assert r["gnss/G1"]["predicted"]["t"] == pytest.approx(1.05)
 
 
-def test_per_sample_topic_takes_precedence_over_the_table():
+def test_the_table_takes_precedence_over_the_decimated_per_sample_topic():
     s = DashboardState()
     s.set_description(_desc_with_tables())
-    s.add_wind("W1", 0.0, [1.0, 0.0, 0.0])
-    s.add_wind_table(0.0, np.ones((4, 2, 3)))  # W1 rows ignored (same samples as its topic); W2 taken
+    s.add_wind("W1", 0.0, [1.0, 0.0, 0.0])  # the per-sample topic first: used until the table appears
+    s.add_wind_table(0.0, np.ones((4, 2, 3)))  # every sample of W1 and W2 (W1 restarts: stamp 0 again)
+    s.add_wind("W1", 0.1, [9.0, 0.0, 0.0])  # a per-sample message of a tabled stream: a subset, ignored
     snap = s.snapshot()["wind"]
-    assert snap["W1"]["n"] == 1 and snap["W2"]["n"] == 4
+    assert snap["W1"]["n"] == 4 and snap["W2"]["n"] == 4
+    assert snap["W1"]["U_mean_mps"] == pytest.approx(math.sqrt(2.0))
+    s.add_response("accelerometer", "measured", "A1", 0.0, [1.0, 2.0, 3.0])  # no table: its topic counts
+    assert s.snapshot()["response"]["accelerometer/A1"]["measured"]["n"] == 1
 
 
 @pytest.mark.parametrize("desc, table, match", [
