@@ -23,6 +23,7 @@ def _run_pipeline(ros_env, tmp_path, cfg_path, n_total, aero_mode, composed=Fals
     from skewwind_ros import msgs
     from skewwind_ros.msgs import DiagnosticArray, Imu, PointCloud2, String, qos
     from skewwind_ros.nodes.lockstep import Readiness
+    from skewwind_ros.nodes.parameters import node_defaults
 
     common = node_args(cfg_path, aero_mode=aero_mode)
     nodes = [
@@ -55,7 +56,8 @@ def _run_pipeline(ros_env, tmp_path, cfg_path, n_total, aero_mode, composed=Fals
         subs = list(node.subscriptions)
         Readiness(node, lambda: all(s.get_publisher_count() >= 1 for s in subs[:3]))
         ok = spin_until(ex, lambda: sum(v.shape[0] for v in got["sensors"].values()) >= n_total, 120.0)
-        spin_until(ex, lambda: len(got["imu"]) >= n_total and len(got["desc"]) > 0, 5.0)
+        every = node_defaults("structure")["per_sample_decimation"]
+        spin_until(ex, lambda: len(got["imu"]) >= n_total // every and len(got["desc"]) > 0, 5.0)
         assert ok, "pipeline did not deliver all steps:\n" + log.getvalue()[-4000:]
     return got
 
@@ -64,6 +66,7 @@ def _run_pipeline(ros_env, tmp_path, cfg_path, n_total, aero_mode, composed=Fals
 @pytest.mark.parametrize(("aero_mode", "composed"), [("linear", False), ("nonlinear", False),
                                                      ("linear", True), ("nonlinear", True)])
 def test_lockstep_nodes_equal_in_process_twin(ros_env, tmp_path, aero_mode, composed):
+    from skewwind_ros.nodes.parameters import node_defaults
     from skewwind_ros.twin import Twin, load_twin_config
 
     n_total = 100 if aero_mode == "nonlinear" else 200
@@ -78,11 +81,14 @@ def test_lockstep_nodes_equal_in_process_twin(ros_env, tmp_path, aero_mode, comp
     assert keys[0] == 0 and pub.shape == ref.sensors.shape
     assert np.all(np.isfinite(pub))
     assert np.array_equal(pub, ref.sensors), f"max diff {np.abs(pub - ref.sensors).max()}"
-    # per-sample Imu topic: the same acceleration, in the sensor's own axes, one message per step
+    # per-sample Imu topic: the same acceleration, in the sensor's own axes, one message per
+    # per_sample_decimation-th step (the plotting rate; the table has every step)
     j = [s.id for s in twin.layout.sensors].index("A2W")
     T = twin.layout.sensors[j].T_GsS
-    imu = np.array([got["imu"][k * cfg.dt_ns] for k in range(n_total)])
-    assert np.allclose(imu, ref.sensors[:, j, :3] @ T, rtol=0, atol=1e-12)
+    every = node_defaults("structure")["per_sample_decimation"]
+    assert sorted(got["imu"]) == [k * cfg.dt_ns for k in range(0, n_total, every)]
+    imu = np.array([got["imu"][k * cfg.dt_ns] for k in range(0, n_total, every)])
+    assert np.allclose(imu, ref.sensors[::every, j, :3] @ T, rtol=0, atol=1e-12)
     # flutter status once per simulated second, NaN-free, the same as in process
     assert len(got["flutter"]) == n_total // 20
     st = got["flutter"][-1].status[0]
