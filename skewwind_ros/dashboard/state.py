@@ -58,6 +58,9 @@ UNKNOWN_IS_MINUS_ONE = frozenset({"U_cr_mps", "U_mean_mps", "direction_from_deg"
 HISTORY_FLUTTER = ("margin", "U_cr_mps", "U_mean_mps")
 #: Longest chart span a history query may ask for [s] (the coarsest tier keeps 24 h).
 MAX_HISTORY_SPAN_S = 7 * 86400.0
+#: Table blocks held while no bridge description has arrived (the latched description may come after the
+#: first blocks); applied when it arrives, refused (named) beyond this many.
+MAX_PENDING_TABLES = 256
 #: Largest polar accepted [directions].
 MAX_POLAR_POINTS = 3600
 
@@ -129,6 +132,7 @@ class DashboardState:
         self._plan_version = 0
         self._description_full: dict[str, Any] | None = None
         self._origin: dict[Any, str] = {}
+        self._pending: list[tuple[str, float, np.ndarray]] = []
         self._keep_history = bool(history)
         self._hist: dict[str, Series] = {}
 
@@ -184,6 +188,17 @@ class DashboardState:
             self._hist_add(f"wind/{sensor_id}", t, (math.hypot(x, y), x, y))
             self._touch(f"anemometer/{sensor_id}", t)
 
+    def _hold(self, topic: str, t0: float, table: np.ndarray) -> bool:
+        """Keep a table block that came before the bridge description (True), to apply it when it comes."""
+        with self._lock:
+            if self._description_full is not None:
+                return False
+            if len(self._pending) >= MAX_PENDING_TABLES:
+                raise ValueError(f"{topic}: no bridge description yet after {MAX_PENDING_TABLES} table "
+                                 "blocks, cannot map table columns to sensor ids")
+            self._pending.append((topic, float(t0), np.array(table, float)))
+            return True
+
     def _table_layout(self, what: str) -> tuple[float, list[str], dict[str, dict]]:
         d = self._description_full
         if d is None:
@@ -197,6 +212,8 @@ class DashboardState:
 
         Columns are the description's ``anemometer_table_order``; rows are ``dt_s`` apart.
         """
+        if self._hold(BATCH_TOPIC, t0, table):
+            return
         a = np.asarray(table, float)
         dt, d, _ = self._table_layout(BATCH_TOPIC)
         order = d["anemometer_table_order"]
@@ -215,6 +232,8 @@ class DashboardState:
         its own axes (``a_S = T_GsS^T a_Gs`` with ``axes_in_bridge`` = T_GsS, columns = sensor axes), as on
         ``/skewwind/predicted/accelerometer/<id>``; a GNSS sensor takes the displacement in ``bridge``.
         """
+        if self._hold(SENSORS_TOPIC, t0, table):
+            return
         a = np.asarray(table, float)
         dt, d, by_id = self._table_layout(SENSORS_TOPIC)
         order = d["sensor_table_order"]
@@ -370,6 +389,12 @@ class DashboardState:
             self._plan = {"version": self._plan_version, "gs_azimuth_deg": d.gs_azimuth_deg,
                           "girder_en_m": d.girder_en_m, "sensors": d.plan_sensors}
             self._touch("bridge/description", self._latest_stamp or 0.0)
+            pending, self._pending = self._pending, []
+        for topic, t0, table in pending:  # blocks that came before the description
+            try:
+                (self.add_wind_table if topic == BATCH_TOPIC else self.add_sensor_table)(t0, table)
+            except ValueError as exc:
+                self.reject(topic, str(exc))
 
     def plan(self) -> dict[str, Any]:
         """Plan view of the bridge in ENU (east, north) [m]: decimated girder line and sensor positions."""

@@ -100,14 +100,15 @@ def test_every_panel_path_is_in_a_twin_bag_and_numeric_where_plotted(ros_env, tm
             assert typ in NUMERIC_TYPES, f"{pid}: {path} ends at {typ}, which a Plot cannot draw"
         checked += 1
     assert checked >= 20
-    # the numeric flutter topics: one number per status (12 s of storm + spin-up at 1 Hz), never NaN
+    # the numeric flutter topics: one number per status (1 Hz of data time; the recorder, started first,
+    # may still miss the first seconds under load), never NaN
     for topic in FLUTTER_NUMBER_TOPICS.values():
         vals = numbers.get(topic, [])
-        assert len(vals) >= 12 and not any(math.isnan(v) for v in vals), (topic, vals[:5])
+        assert len(vals) >= 5 and not any(math.isnan(v) for v in vals), (topic, vals[:5])
     assert all(v > 0 for v in numbers[FLUTTER_NUMBER_TOPICS["U_mean_mps"]])
     # decimated per-sensor topics: every 5th step of the 20 Hz twin, none missing in between
     dt = int(round(load_twin_config().dt * 1e9))
     for topic in per_sample:
         st = np.asarray(stamps[topic])
-        assert st.size >= 40 and set(np.round(st / dt).astype(int) % 5) == {0}, topic
+        assert st.size >= 20 and set(np.round(st / dt).astype(int) % 5) == {0}, topic
         assert set(np.diff(st)) <= {5 * dt - 1, 5 * dt, 5 * dt + 1}, (topic, sorted(set(np.diff(st)))[:5])

@@ -11,9 +11,14 @@ from hypothesis import strategies as st
 import numpy as np
 import pytest
 
-from skewwind_ros.contract import sensor_topic
+from skewwind_ros.contract import BATCH_TOPIC, sensor_topic
 from skewwind_ros.dashboard.description import plan_en
-from skewwind_ros.dashboard.state import DashboardState, direction_from_deg_of_beta_G, polar_at
+from skewwind_ros.dashboard.state import (
+    MAX_PENDING_TABLES,
+    DashboardState,
+    direction_from_deg_of_beta_G,
+    polar_at,
+)
 from skewwind_ros.dashboard.stats import WindowStats, direction_from_deg, wind_summary
 
 
@@ -311,8 +316,26 @@ def test_the_table_takes_precedence_over_the_decimated_per_sample_topic():
     assert s.snapshot()["response"]["accelerometer/A1"]["measured"]["n"] == 1
 
 
+def test_tables_before_the_description_are_applied_when_it_comes():
+    s = DashboardState()
+    s.add_wind_table(0.0, np.ones((4, 2, 3)))  # the latched description can arrive after the first blocks
+    s.add_wind_table(0.2, 2 * np.ones((4, 2, 3)))
+    assert s.snapshot()["wind"] == {}
+    s.set_description(_desc_with_tables())
+    w = s.snapshot()["wind"]
+    assert w["W1"]["n"] == 8 and w["W1"]["U_mean_mps"] == pytest.approx(1.5 * math.sqrt(2.0))
+    t = DashboardState()
+    for k in range(MAX_PENDING_TABLES):
+        t.add_wind_table(0.2 * k, np.ones((4, 2, 3)))
+    with pytest.raises(ValueError, match="no bridge description yet after 256 table blocks"):
+        t.add_wind_table(99.0, np.ones((4, 2, 3)))
+    u = DashboardState()
+    u.add_wind_table(0.0, np.ones((4, 3, 3)))  # held too; refused by name when the description comes
+    u.set_description(_desc_with_tables())
+    assert "shape (4, 3, 3)" in u.snapshot()["rejected"][BATCH_TOPIC]["last"]
+
+
 @pytest.mark.parametrize("desc, table, match", [
-    (None, np.ones((1, 2, 3)), "no bridge description yet"),
     ('{"anemometer_table_order": []}', np.ones((1, 0, 3)), "no dt_s"),
     (None, np.ones((1, 3, 3)), r"shape \(1, 3, 3\); the description lists 2 anemometers"),
 ])
