@@ -492,8 +492,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--aero-mode", choices=("linear", "nonlinear"), help="aerodynamic coupling")
     ap.add_argument("--out", default="skewwind_out", help="output folder (default ./skewwind_out)")
     ap.add_argument("--per-sample-topics", action="store_true",
-                    help="per-sensor topics at every sample (default: every 5th, a plotting rate; "
-                         "slower)")
+                    help="per-sensor topics at every sample (default every 5th: plotting; slower)")
     ap.add_argument("--window", type=positive_int, default=8, help="lockstep blocks in flight (default 8)")
     ap.add_argument("--timeout-s", type=positive_float, default=1800.0,
                     help="give up after this wall time [s]")
