@@ -11,7 +11,8 @@ anemometer:
     duration_s: -1.0            # [s] -1 = spin-up + duration of the twin config, 0 = unbounded
     exit_when_done: false
     per_sample_topics: true     # /skewwind/anemometer/<id> one Vector3Stamped per sample
-    per_sample_decimation: 5    # ... of every 5th sample (4 Hz at 20 Hz: plotting; the batched tables hold all)
+    per_sample_decimation: 1    # ... of every Nth sample; 1: every sample (these are the sensor stream a
+                                #     recorded bag replays as measured input: never decimated by default)
     silent_timeout_s: 1.0       # [s] measured source: silence before a sensor is excluded
     measured_wait_s: 2.0        # [s] measured source, lockstep: wall time to wait for late sensors per block
     sensor_qos: sensor_data     # measured input QoS in live mode: sensor_data | reliable

@@ -18,6 +18,7 @@ import pytest
 
 from skewwind_ros.contract import FLUTTER_NUMBER_TOPICS, NAMESPACE, sensor_topic
 from skewwind_ros.dashboard.foxglove import NUMERIC_TYPES, message_paths, path_field_type
+from skewwind_ros.nodes.parameters import node_defaults
 from skewwind_ros.twin import load_twin_config
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -106,9 +107,12 @@ def test_every_panel_path_is_in_a_twin_bag_and_numeric_where_plotted(ros_env, tm
         vals = numbers.get(topic, [])
         assert len(vals) >= 5 and not any(math.isnan(v) for v in vals), (topic, vals[:5])
     assert all(v > 0 for v in numbers[FLUTTER_NUMBER_TOPICS["U_mean_mps"]])
-    # decimated per-sensor topics: every 5th step of the 20 Hz twin, none missing in between
+    # per-sensor topics at each node's per_sample_decimation (the predicted ones at the plotting rate, the
+    # anemometer's at every sample: they are the stream a recorded bag replays), none missing in between
     dt = int(round(load_twin_config().dt * 1e9))
-    for topic in per_sample:
+    for topic, kind in zip(per_sample, ("anemometer", "structure")):
+        every = int(node_defaults(kind)["per_sample_decimation"])
         st = np.asarray(stamps[topic])
-        assert st.size >= 20 and set(np.round(st / dt).astype(int) % 5) == {0}, topic
-        assert set(np.diff(st)) <= {5 * dt - 1, 5 * dt, 5 * dt + 1}, (topic, sorted(set(np.diff(st)))[:5])
+        assert st.size >= 20 and set(np.round(st / dt).astype(int) % every) == {0}, topic
+        steps = set(np.diff(st))
+        assert steps <= {every * dt - 1, every * dt, every * dt + 1}, (topic, sorted(steps)[:5])
