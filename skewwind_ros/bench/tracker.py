@@ -24,9 +24,23 @@ import tempfile
 import time
 
 import numpy as np
+import rclpy
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from rclpy.serialization import serialize_message
 
+from skewwind_ros import msgs
+from skewwind_ros.bag.writer import BagWriter
 from skewwind_ros.bench.identification import modal_record
+from skewwind_ros.contract import SENSORS_TOPIC, TABLES, sensor_topic
+from skewwind_ros.dashboard.cdr import VECTOR_OFFSET
 from skewwind_ros.identification.tracker import ModalTracker, TrackerConfig
+from skewwind_ros.msgs import Imu, PointCloud2, qos
+from skewwind_ros.nodes.dds_profile import apply_loopback_profile
+from skewwind_ros.nodes.modal_tracker import ModalTrackerNode
+from skewwind_ros.nodes.rosenv import apply_ros_environment, process_domain_lease
+from skewwind_ros.nodes.runtime import spin
+from skewwind_ros.twin import build_layout, load_twin_config
 
 F_HZ = np.array([0.011, 0.02, 0.035, 0.06, 0.1, 0.16, 0.25, 0.4])
 
@@ -43,12 +57,6 @@ T0_S = 1_700_000_000  # the bag's first stamp [s] (2023: never ahead of any cloc
 def imu_bytes(t_ns: np.ndarray, acc: np.ndarray, frame_id: str) -> list[bytes]:
     """Serialized ``sensor_msgs/Imu`` (little-endian CDR) of samples ``acc`` (n, 3) [m/s^2] stamped ``t_ns``:
     one message serialized by rclpy, its stamp and acceleration patched per sample (numpy)."""
-    # lazy: rclpy only for the node benchmark (the tracker part above is ROS-free)
-    from rclpy.serialization import serialize_message
-
-    from skewwind_ros import msgs
-    from skewwind_ros.dashboard.cdr import VECTOR_OFFSET
-
     tmpl = np.frombuffer(serialize_message(msgs.imu_from_accel([0.0, 0.0, 0.0], 0, frame_id)), np.uint8)
     A = np.tile(tmpl, (len(t_ns), 1))
     A[:, 4:8] = (t_ns // 1_000_000_000).astype("<i4").view(np.uint8).reshape(-1, 4)
@@ -62,14 +70,6 @@ def write_bags(folder: Path, layout, y: np.ndarray, fs: float) -> tuple[Path, Pa
     """Two bags of the same stream ``y`` ((n, 3 per accelerometer), Gs = sensor axes here): ``imu``, one Imu
     topic per accelerometer, as ``skewwind import`` writes them (reliable); ``table``, the structure node's
     predicted sensor table, one message per step (as in live mode; lockstep blocks carry 20 steps)."""
-    # lazy: rclpy only for the node benchmark
-    from rclpy.serialization import serialize_message
-
-    from skewwind_ros import msgs
-    from skewwind_ros.bag.writer import BagWriter
-    from skewwind_ros.contract import SENSORS_TOPIC, TABLES, sensor_topic
-    from skewwind_ros.msgs import qos
-
     acc = [k for k, s in enumerate(layout.sensors) if s.kind == "accelerometer"]
     t_ns = T0_S * 1_000_000_000 + np.rint(np.arange(len(y)) * 1e9 / fs).astype(np.int64)
     with BagWriter(folder / "imu", compression="lz4", chunk_interval_s=None, chunk_size=4 << 20) as w:
@@ -93,11 +93,6 @@ class _Sink:
     Python code per message); the baseline. ``per_message``: accelerometer samples a message carries."""
 
     def __init__(self, msg_type, topics: list[str], per_message: int):
-        # lazy: rclpy only for the node benchmark
-        from rclpy.node import Node
-
-        from skewwind_ros.msgs import qos
-
         self.node = Node("bench_tracker_sink")
         self.per = per_message
         self.got: list[list] = [[] for _ in topics]
@@ -115,11 +110,6 @@ class _NodeUnderTest:
     """The modal_tracker node in this process (lockstep QoS: reliable, keep-all), the default twin config."""
 
     def __init__(self, source: str):
-        # lazy: rclpy only for the node benchmark
-        from rclpy.parameter import Parameter
-
-        from skewwind_ros.nodes.modal_tracker import ModalTrackerNode
-
         over = [Parameter("mode", Parameter.Type.STRING, "lockstep"),
                 Parameter("input", Parameter.Type.STRING, source),
                 Parameter("niceness", Parameter.Type.INTEGER, 0)]
@@ -130,7 +120,7 @@ class _NodeUnderTest:
 
     def done(self) -> bool:  # every closed window analysed and published
         tr = self.node.tracker
-        return self.node.windows_published == tr.windows_closed - tr.empty_windows
+        return self.node.windows_published + self.node.windows_skipped == tr.windows_closed - tr.empty_windows
 
 
 def _replay(bag: Path) -> subprocess.Popen:
@@ -143,20 +133,23 @@ def measure(sub, bag: Path, n_msgs: int, span_s: float, timeout_s: float = 900.0
     """Replay ``bag`` (fast mode: as fast as the reliable, keep-all subscriber takes it) into ``sub``: the
     stream time over the wall time from the first message in to the last one in (and, for the node, its
     last window published)."""
-    # lazy: rclpy only for the node benchmark
-    from skewwind_ros.nodes.runtime import spin
-
     mark: dict[str, float] = {}
     deadline = time.monotonic() + timeout_s
 
-    def until() -> bool:
+    last = [0.0]
+
+    def until() -> bool:  # called after every executor event: looks at the counts every 2 ms only
+        now = time.perf_counter()
+        if now - last[0] < 0.002:
+            return False
+        last[0] = now
         n = sub.samples()
         if n and "first" not in mark:
-            mark["first"] = time.perf_counter()
+            mark["first"] = now
         if n >= n_msgs and "in" not in mark:
-            mark["in"] = time.perf_counter()
+            mark["in"] = now
         if "in" in mark and sub.done():
-            mark["done"] = time.perf_counter()
+            mark["done"] = now
             return True
         return time.monotonic() > deadline
 
@@ -173,23 +166,17 @@ def measure(sub, bag: Path, n_msgs: int, span_s: float, timeout_s: float = 900.0
     if "done" not in mark:
         raise RuntimeError(f"{sub.samples()} of {n_msgs} messages arrived:\n{out[-2000:]}")
     end = mark["done"]
-    return {"rtf": span_s / (end - mark["first"]), "wall_s": end - mark["first"],
-            "ingest_s": mark["in"] - mark["first"], "samples": sub.samples()}
+    r = {"rtf": span_s / (end - mark["first"]), "wall_s": end - mark["first"],
+         "ingest_s": mark["in"] - mark["first"], "samples": sub.samples()}
+    print(f"  [{type(sub).__name__} {bag.name}: {r['samples']} samples, {r['wall_s']:.2f} s, "
+          f"{r['rtf']:.0f}x]", flush=True)
+    return r
 
 
 def node_benchmark(runs: int, imu_s: float, table_s: float) -> int:
     """The modal_tracker node (default window, hop and band on the default bridge's accelerometers) under a
     fast replay of the per-sensor Imu topics (``imu_s`` of stream) and of the batched predicted sensor table
     (``table_s``), each against the bare replay into the cheapest subscriber, ``runs`` times (interleaved)."""
-    # lazy: rclpy only for the node benchmark
-    import rclpy
-
-    from skewwind_ros.contract import SENSORS_TOPIC, sensor_topic
-    from skewwind_ros.msgs import Imu, PointCloud2
-    from skewwind_ros.nodes.dds_profile import apply_loopback_profile
-    from skewwind_ros.nodes.rosenv import apply_ros_environment, process_domain_lease
-    from skewwind_ros.twin import build_layout, load_twin_config
-
     cfg = load_twin_config()
     layout = build_layout(cfg)
     sensors = [s.id for s in layout.sensors if s.kind == "accelerometer"]
@@ -221,6 +208,7 @@ def node_benchmark(runs: int, imu_s: float, table_s: float) -> int:
                 q, win, hop = nut.node.tracker.q, nut.node.tcfg.window_s, nut.node.tcfg.hop_s
                 r = measure(nut, bag_tab, n_tab * len(sensors), span)
                 r["windows"] = nut.node.windows_published
+                r["skipped"] = nut.node.windows_skipped
                 res["table node"].append(r)
     finally:
         rclpy.shutdown()
@@ -239,7 +227,8 @@ def node_benchmark(runs: int, imu_s: float, table_s: float) -> int:
                     ("table node", "predicted sensor table: modal_tracker input predicted (ingestion + every "
                      "window's OMA)")):
         runs_txt = ", ".join(f"{r['rtf']:.0f}" for r in res[k])
-        extra = f"; {res[k][0]['windows']} windows" if "windows" in res[k][0] else ""
+        extra = (f"; {res[k][0]['windows']} windows analysed, {res[k][0]['skipped']} skipped"
+                 if "windows" in res[k][0] else "")
         print(f"  {what}: {med[k]:.0f}x real time (runs {runs_txt}){extra}; every sample in")
     imu = "met" if med["imu node"] >= 50 else ("not met: the bare replay is slower" if med["imu bare"] < 50
                                                else "NOT met")

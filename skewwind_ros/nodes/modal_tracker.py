@@ -176,20 +176,8 @@ class ModalTrackerNode(TwinNode):
                              f"({1.0 / self.cfg.dt:g} Hz); sample_rate_hz {fs:g} differs")
         modal = None
         if p["pair_with_model"] or not (p["window_s"] and p["f_min_hz"] and p["f_max_hz"]):
-
             modal = modal_of(self.cfg)
-        kw_cfg = {k: p[k] for k in ("late_s", "max_order", "max_toeplitz_rows", "segments", "drift_k",
-                                    "drift_min_rel_f", "confirm_windows")}
-        f1 = float(modal.freqs_hz[0]) if modal is not None else None
-        if p["window_s"]:
-            kw_cfg.update(window_s=p["window_s"], hop_s=p["hop_s"] or p["window_s"] / 6)
-        else:
-            kw_cfg["window_s"], kw_cfg["hop_s"] = TrackerConfig.window_rule(1.0 / f1)
-            if p["hop_s"]:
-                kw_cfg["hop_s"] = p["hop_s"]
-        kw_cfg["f_min_hz"] = p["f_min_hz"] or 0.5 * f1
-        kw_cfg["f_max_hz"] = p["f_max_hz"] or min(0.4 * fs, 1.2 * float(modal.freqs_hz[-1]))
-        self.tcfg = TrackerConfig(**kw_cfg)
+        self.tcfg = self._tracker_config(p, modal, fs)
         ref = self._reference(modal, layout, sensors, axes, self.input == "predicted") \
             if p["pair_with_model"] else None
         self.tracker = ModalTracker(channels, fs, self.tcfg, ref)
@@ -204,6 +192,36 @@ class ModalTrackerNode(TwinNode):
         self.pub_drift = self.create_publisher(DiagnosticArray, MODAL_DRIFT_TOPIC, s)
         self._wind: list[tuple[float, np.ndarray]] = []
         self.a_max = self.gate_limits("acceleration_mps2").acceleration_mps2
+        self._subscribe(sensors, layout)
+        #: samples (messages) accepted per sensor, and messages the in-place reader had to deserialize
+        self.received = np.zeros(len(sensors), np.int64)
+        self.deserialized = 0
+        self.windows_published = self.windows_skipped = 0
+        self._late_reported = 0
+        self._todo: queue.Queue = queue.Queue()
+        self._done: queue.Queue = queue.Queue()
+        self._worker = threading.Thread(target=self._work, name="modal_tracker_oma", daemon=True)
+        self._worker.start()
+        self.health.ok("window", f"waiting for the first window ({self.tcfg.window_s:g} s of stream)")
+        self._timer = self.create_timer(p["flush_period_s"], self._flush, clock=self._steady)
+
+    def _tracker_config(self, p: dict, modal, fs: float) -> TrackerConfig:
+        """The tracker's settings from the parameters; 0 = the rule from the model (window, hop, band)."""
+        kw_cfg = {k: p[k] for k in ("late_s", "max_order", "max_toeplitz_rows", "segments", "drift_k",
+                                    "drift_min_rel_f", "confirm_windows")}
+        f1 = float(modal.freqs_hz[0]) if modal is not None else None
+        if p["window_s"]:
+            kw_cfg.update(window_s=p["window_s"], hop_s=p["hop_s"] or p["window_s"] / 6)
+        else:
+            kw_cfg["window_s"], kw_cfg["hop_s"] = TrackerConfig.window_rule(1.0 / f1)
+            if p["hop_s"]:
+                kw_cfg["hop_s"] = p["hop_s"]
+        kw_cfg["f_min_hz"] = p["f_min_hz"] or 0.5 * f1
+        kw_cfg["f_max_hz"] = p["f_max_hz"] or min(0.4 * fs, 1.2 * float(modal.freqs_hz[-1]))
+        return TrackerConfig(**kw_cfg)
+
+    def _subscribe(self, sensors: list[str], layout) -> None:
+        """The input subscriptions (module docstring) and their buffers."""
         sq = qos.sensor(self.mode)
         self.subs = []
         # per sensor: serialized messages (the executor's callback is the list's own append: no Python
@@ -230,17 +248,6 @@ class ModalTrackerNode(TwinNode):
             guard = StampGuard(topic, self.future_tolerance_s)
             self.subs.append(self.stream_subscription(Vector3Stamped, topic, self._wind_cb(guard), sq,
                                                       item="input"))
-        #: samples (messages) accepted per sensor, and messages the in-place reader had to deserialize
-        self.received = np.zeros(len(sensors), np.int64)
-        self.deserialized = 0
-        self.windows_published = 0
-        self._late_reported = 0
-        self._todo: queue.Queue = queue.Queue()
-        self._done: queue.Queue = queue.Queue()
-        self._worker = threading.Thread(target=self._work, name="modal_tracker_oma", daemon=True)
-        self._worker.start()
-        self.health.ok("window", f"waiting for the first window ({self.tcfg.window_s:g} s of stream)")
-        self._timer = self.create_timer(p["flush_period_s"], self._flush, clock=self._steady)
 
     # ------------------------------------------------------------------------------------------- model
     def _reference(self, modal, layout, sensors, axes, in_gs: bool) -> ReferenceModes | None:
@@ -367,6 +374,7 @@ class ModalTrackerNode(TwinNode):
         for w in closed:
             if self._todo.qsize() >= MAX_PENDING:
                 old = self._todo.get_nowait()
+                self.windows_skipped += 1
                 self.health.fault("worker", f"window {old.index} skipped: the OMA falls behind the stream",
                                   {"skipped": self.health.counts.get("worker", 0) + 1})
             self._todo.put(w)
