@@ -198,6 +198,22 @@ def test_tracker_bench_runs(capsys):
     """The tracker benchmark (skewwind bench tracker) runs and finds modes (no wall-clock assertion)."""
     from skewwind_ros.bench import tracker as bench
 
-    assert bench.main(["--quick", "--channels", "6"]) == 0
+    assert bench.main(["--quick", "--channels", "6", "--no-node"]) == 0
     out = capsys.readouterr().out
     assert "x real time" in out and "modes per window [" in out, out
+
+
+@pytest.mark.ros
+@pytest.mark.timeout(600)
+def test_tracker_node_bench_runs():
+    """The node part of the benchmark (its own process and ROS domain: replays into the sinks and the node)
+    takes in every sample of both bags and prints its figures (no wall-clock assertion)."""
+    import subprocess
+    import sys
+
+    r = subprocess.run([sys.executable, "-m", "skewwind_ros.bench.tracker", "--quick", "--channels", "6"],
+                       capture_output=True, text=True, timeout=580)
+    assert r.returncode == 0, r.stdout[-3000:] + r.stderr[-3000:]
+    lines = [ln for ln in r.stdout.splitlines() if "x real time (runs" in ln]
+    assert len(lines) == 4 and all(ln.endswith("every sample in") for ln in lines), r.stdout
+    assert "0 windows analysed, 0 skipped" in r.stdout and "target >= 50x: Imu" in r.stdout, r.stdout
