@@ -277,16 +277,18 @@ class ModalTrackerNode(TwinNode):
         datas, objs_now = raw[:], objs[:]
         del raw[:len(datas)], objs[:len(objs_now)]  # callbacks run in this thread: nothing lost between
         t_ns, acc, cov, bad = imu_rows(datas)
-        if len(bad):
+        if len(bad):  # deserialized by rclpy in their place (the arrival order is the stamp check's)
             self.deserialized += len(bad)
+            keep = np.ones(len(datas), bool)
             for k in bad:
                 try:
-                    objs_now.append(deserialize_message(datas[k], Imu))
+                    m = deserialize_message(datas[k], Imu)
+                    t_ns[k], acc[k] = msgs.ns_from_stamp(m.header.stamp), msgs.accel_from_imu(m)
+                    cov[k] = np.asarray(m.linear_acceleration_covariance)[[0, 4, 8]]
                 except Exception as exc:  # noqa: BLE001 - bytes no reader can read: dropped, named
+                    keep[k] = False
                     self.health.drop("input", self._stamp_guards[j].topic, None, f"unreadable Imu message "
                                      f"({type(exc).__name__}: {exc})", "layout")
-            keep = np.ones(len(datas), bool)
-            keep[bad] = False
             t_ns, acc, cov = t_ns[keep], acc[keep], cov[keep]
         if objs_now:
             t_ns = np.concatenate([t_ns, [msgs.ns_from_stamp(m.header.stamp) for m in objs_now]])

@@ -196,3 +196,30 @@ def test_modal_tracker_node_on_the_predicted_sensor_table(ros_env, tmp_path):
         assert w["channels"] == [f"{s}/z" for s in ids]
         f = sorted(m["f_hz"] for m in w["modes"])
         assert f and all(min(abs(x / f0 - 1) for f0 in (1.0, 2.3)) < 0.02 for x in f), f
+
+
+def test_bytes_the_reader_refuses_are_deserialized_in_their_place():
+    """A message the in-place reader refuses (here a nanosecond field >= 1e9) is deserialized by rclpy and
+    keeps its place in the arrival order (the stamp check's order); unreadable bytes are dropped and named."""
+    from types import SimpleNamespace
+
+    from rclpy.serialization import serialize_message
+
+    from skewwind_ros import msgs
+    from skewwind_ros.nodes.modal_tracker import ModalTrackerNode
+    from skewwind_ros.nodes.stamps import StampGuard
+
+    odd = msgs.imu_from_accel([0.0, 0.0, 2.0], 1_000_000_000, "T1")
+    odd.header.stamp.nanosec = 1_500_000_000
+    datas = [serialize_message(msgs.imu_from_accel([0.0, 0.0, 1.0], 1_000_000_000, "T1")),
+             serialize_message(odd),
+             serialize_message(msgs.imu_from_accel([0.0, 0.0, 3.0], 3_000_000_000, "T1")),
+             b"\x00\x01\x00\x00\x07"]
+    health = _Health()
+    node = SimpleNamespace(_raw=[list(datas)], _objs=[[]], deserialized=0, health=health,
+                           _stamp_guards=[StampGuard("/skewwind/accelerometer/T1")])
+    t, a, _c = ModalTrackerNode._take(node, 0)
+    assert t.tolist() == [1_000_000_000, 2_500_000_000, 3_000_000_000]
+    assert a[:, 2].tolist() == [1.0, 2.0, 3.0]
+    assert node.deserialized == 2 and [k for _s, k in health.drops] == ["layout"]
+    assert node._raw == [[]]
