@@ -13,6 +13,8 @@ state_estimator:
                                 # displacement; the first mode of the default bridge is at 0.01 Hz)
     nis_window_s: 60.0          # [s] sliding window of the normalised-innovation-squared test
     nis_confidence: 0.999       # two-sided confidence of its chi-square band
+    nis_tolerance: 0.5          # ... widened to a NIS per degree of freedom outside [1/1.5, 1.5] (model error:
+                                # the default bridge's model gives 1.14 on the twin's own data)
     nodes_every: 20             # publish the girder-node table every this many samples (1 s at 20 Hz)
     wind_window_s: 600.0        # [s] window of the anemometers' mean wind
     wind_tolerance_mps: 2.0     # [m/s] re-solve the model (in a worker thread) beyond this mean-speed change

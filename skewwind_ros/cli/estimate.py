@@ -149,7 +149,8 @@ def _hold_out(args, make, scale, y, data, sid) -> dict[str, Any]:
         {"channel": c.name, "nrmse": _f(sc["nrmse"][j]), "corr": _f(sc["corr"][j]),
          "coverage_2sigma": _f(sc["coverage"][j]), "std_measured": _f(sc["rms_truth"][j]),
          "sigma_estimate": _f(sd[j])} for j, c in enumerate(c for c in chans if c.sensor == sid)],
-        "warnings": list(kf.warnings), "skipped_start_s": n_skip * model.dt}
+        "warnings": list(kf.warnings), "skipped_start_s": n_skip * model.dt,
+        "nis_per_dof": _f(np.sum(res.nis[n_skip:]) / max(1, int(np.sum(res.m_k[n_skip:]))))}
     if f"p/{sid}" in data:
         p = data[f"p/{sid}"][:, [c.axis for c in chans if c.sensor == sid]]
         with np.errstate(invalid="ignore"):

@@ -10,8 +10,9 @@ Per sample ``y (m,)`` (the model's channels, NaN = missing):
   switches to the steady-state gain of the live channels (one Riccati solution per set of live channels,
   cached) and names it; a dead channel with ``dead_after`` good samples in a row is live again;
 * the normalised innovation squared (NIS) is summed over a sliding window of ``nis_window`` samples; the sum
-  outside its two-sided chi-square band (``confidence``) means the model and the data disagree (a wrong
-  model, a sensor with a wrong sign or axis); it clears by itself when the window is back inside;
+  outside its two-sided chi-square band (``confidence``) widened by the tolerated model error
+  (``nis_tolerance``) means the model and the data disagree (a wrong model, a sensor with a wrong sign or
+  axis); it clears by itself when the window is back inside;
 * a state that is not finite or leaves ``bound_k`` standard deviations of the model's stationary
   distribution (a filter that would go unstable) is reset to zero and reported: no estimate then.
 """
@@ -63,13 +64,18 @@ class StreamingEstimator:
         Reset beyond this many stationary standard deviations of any state.
     kf : SteadyStateFilter, optional
         The model's filter if already solved.
+    nis_tolerance : float
+        Model error tolerated by the innovation test: the window's NIS per degree of freedom must also be
+        above ``1 + nis_tolerance`` (or below ``1 / (1 + nis_tolerance)``) to fire. The chi-square band alone
+        is that of a perfect model (within 2 % of 1 over 60 s of 39 channels); on the twin's own data the
+        default bridge's model gives 1.14 (docs/estimation.md), a real disagreement (a wrong sign) several.
     """
 
     def __init__(self, model: EstimatorModel, dead_after: int = 100, nis_window: int = 1200,
                  confidence: float = 0.999, mean_tau_s: float = 600.0, gate=None, bound_k: float = 50.0,
-                 kf: SteadyStateFilter | None = None):
+                 kf: SteadyStateFilter | None = None, nis_tolerance: float = 0.5):
         self.dead_after, self.nis_window = int(dead_after), int(nis_window)
-        self.confidence = float(confidence)
+        self.confidence, self.nis_tolerance = float(confidence), float(nis_tolerance)
         self.mean_tau_s, self.bound_k = float(mean_tau_s), float(bound_k)
         m = len(model.channels)
         self.gate = np.full(m, np.inf) if gate is None else np.asarray(gate, float)
@@ -149,5 +155,7 @@ class StreamingEstimator:
         if len(self._nis) < self.nis_window:
             return
         lo, hi = nis_band(self._dof, self.confidence)
+        tol = 1.0 + self.nis_tolerance
+        lo, hi = min(lo, self._dof / tol), max(hi, self._dof * tol)
         st.nis_band = (lo, hi)
         st.nis_level = "high" if self._nis_sum > hi else "low" if self._nis_sum < lo else "ok"

@@ -92,7 +92,8 @@ class StateEstimatorNode(TwinNode):
                 for c in model.channels]
         n_win = max(2, int(round(p["nis_window_s"] / self.cfg.dt)))
         self.est = StreamingEstimator(model, int(round(p["dead_after_s"] / self.cfg.dt)), n_win,
-                                      p["nis_confidence"], p["mean_tau_s"], gate, kf=kf)
+                                      p["nis_confidence"], p["mean_tau_s"], gate, kf=kf,
+                                      nis_tolerance=p["nis_tolerance"])
         self._outputs(model)
         self.col = {(s.id, a): j for j, (s, a) in enumerate((s, a) for s in self.sensors for a in range(3))}
         self._rows: dict[int, np.ndarray] = {}
@@ -335,6 +336,8 @@ _PARAMS = (
                                                                 "read_only": True}),
     ("nis_confidence", "two-sided confidence of its chi-square band", {"range": (0.5, 0.999999),
                                                                         "read_only": True}),
+    ("nis_tolerance", "model error tolerated: the window's NIS per degree of freedom must also leave "
+     "[1 / (1 + tol), 1 + tol]", {"range": (0.0, 100.0), "read_only": True}),
     ("nodes_every", "publish the girder-node table every this many samples", {"range": (1, 100000),
                                                                               "read_only": True}),
     ("wind_window_s", "window of the anemometers' mean wind", {"unit": "s", "range": (1.0, 86400.0),

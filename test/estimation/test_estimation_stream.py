@@ -78,3 +78,17 @@ def test_never_nan_or_unbounded(drawn):
     assert x is None and "stationary standard deviations" in st.reset
     x, st = est.step(y[601])
     assert x is not None and np.all(np.isfinite(x))
+
+
+def test_tolerated_model_error_keeps_the_innovation_test_quiet(drawn):
+    """Sensor noise 20 % above the model's: outside the chi-square band of a perfect model, inside the
+    tolerated model error (no alarm that sticks on a model that is merely approximate)."""
+    model, X, _y = drawn
+    rng = np.random.default_rng(9)
+    y = X @ model.H.T + 1.2 * rng.standard_normal((X.shape[0], len(model.channels))) * np.sqrt(model.R)
+    strict = [st.nis_level for _x, st in _run(StreamingEstimator(model, nis_window=400, mean_tau_s=0.0,
+                                                                 nis_tolerance=0.0), y[:3000])]
+    tolerant = [st.nis_level for _x, st in _run(StreamingEstimator(model, nis_window=400, mean_tau_s=0.0),
+                                                y[:3000])]
+    assert "high" in strict[1000:]
+    assert set(tolerant[1000:]) == {"ok"}
