@@ -20,7 +20,9 @@ covariances are the steady-state ones: exact once the filter has run for a few o
 near the start (filter) and the end (smoother) the true ones are larger.
 
 Missing samples (NaN) select the gain of the channels present at that step (one Riccati solution per
-pattern of present channels, cached): an approximation of the time-varying filter during a gap.
+pattern of present channels, cached, for the ``MAX_EXACT_PATTERNS`` most frequent patterns of a batch; a
+rarer pattern uses the gain of all channels with a zero innovation where one is missing): an approximation
+of the time-varying filter during a gap.
 """
 
 from __future__ import annotations
@@ -37,6 +39,9 @@ from skewwind_ros.estimation.model import EstimatorModel, check_detectability
 __all__ = ["SteadyStateGain", "steady_state_gain", "SteadyStateFilter", "FilterResult", "CovarianceFilter",
            "fit_load_scale", "nis_band", "WARN_TAU_S"]
 
+#: Patterns of present channels that get their own Riccati solution in a batch (the most frequent ones);
+#: the rarer ones use the zero-innovation gain (SteadyStateFilter._zero_innovation_gain).
+MAX_EXACT_PATTERNS = 4
 #: Time constant [s] beyond which an unseen (stable) state direction is reported by the detectability test.
 WARN_TAU_S = 60.0
 
@@ -158,8 +163,12 @@ class SteadyStateFilter:
             inv = np.asarray(inv).reshape(-1)
         X = np.empty((n_t, n))
         Fs = []
+        counts = np.bincount(inv, minlength=len(pat))
+        exact = set(np.argsort(-counts)[:MAX_EXACT_PATTERNS].tolist())
+        self._pattern_gains = {}
         for j, p in enumerate(pat):
-            g = self.gain_for(p)
+            g = self.gain_for(p) if j in exact or p.all() else self._zero_innovation_gain(p)
+            self._pattern_gains[j] = g
             rows = inv == j
             X[rows] = y[rows][:, p] @ g.K.T
             Fs.append(g.F)
@@ -168,6 +177,18 @@ class SteadyStateFilter:
         _recursion(Fs if len(Fs) > 1 else Fs[0], inv, X, 1, n_t)
         return self._innovations(y, X, present, pat, inv, x0)
 
+    def _zero_innovation_gain(self, present: np.ndarray) -> SteadyStateGain:
+        """The gain of all kept channels with a zero innovation where a channel is missing (the prediction
+        stands in): no Riccati solution, for patterns too rare to deserve one (their covariance is that of
+        all channels: optimistic during such a step)."""
+        g0 = self.gain
+        p = np.asarray(present, bool)
+        K = g0.K[:, p]
+        F = (np.eye(g0.F.shape[0]) - K @ self.model.H[self.keep[p]]) @ self.model.discrete[0]
+        S = np.linalg.inv(g0.S_inv)[np.ix_(p, p)]
+        return SteadyStateGain(self.keep[p], K, F, g0.HPhi[p], np.linalg.inv(S),
+                               float(np.linalg.slogdet(S)[1]), g0.P, g0.Pf, g0.warnings)
+
     def _innovations(self, y, X, present, pat, inv, x0) -> FilterResult:
         n_t = y.shape[0]
         Xp = np.vstack([np.zeros((1, X.shape[1])) if x0 is None else np.asarray(x0, float)[None], X[:-1]])
@@ -175,7 +196,7 @@ class SteadyStateFilter:
         nis = np.zeros(n_t)
         ll = 0.0
         for j, p in enumerate(pat):
-            g = self.gain_for(p)
+            g = self._pattern_gains[j]
             if len(pat) == 1:
                 ej = y - Xp @ g.HPhi.T
                 e, rows = ej, slice(None)

@@ -168,3 +168,27 @@ def test_bad_inputs_are_named(section):
     with pytest.raises(ValueError, match="tau_s"):
         unknown_input_load_model(flat_load_model(section), section, tau_s=0.0)
 
+
+
+
+def test_sporadic_missing_samples_cost_few_riccati_solutions(section):
+    """Random NaNs in every channel (dozens of patterns): a handful of Riccati solutions, finite estimates
+    that stay within their stated band of the true states (data drawn from the model)."""
+    m = _model(section)
+    Phi, Qd = m.discrete
+    rng = np.random.default_rng(8)
+    n_t, n = 6000, Phi.shape[0]
+    L = np.linalg.cholesky(Qd + 1e-30 * np.eye(n))
+    x, X = np.zeros(n), np.empty((n_t, n))
+    for k, w in enumerate(rng.standard_normal((n_t, n)) @ L.T):
+        x = Phi @ x + w
+        X[k] = x
+    y = X @ m.H.T + rng.standard_normal((n_t, len(m.channels))) * np.sqrt(m.R)
+    y[rng.random(y.shape) < 0.02] = np.nan
+    kf = SteadyStateFilter(m)
+    res = kf.filter(y)
+    assert len(kf._gains) <= 1 + 4  # the complete set + the most frequent patterns
+    assert np.all(np.isfinite(res.x)) and np.all(np.isfinite(res.nis))
+    rows = m.node_rows("displacement")[[1, 2, 3]]
+    sc = score_channels(res.x[500:] @ rows.T, X[500:] @ rows.T, kf.std(rows))
+    assert np.all(sc["coverage"] > 0.9), sc["coverage"]
