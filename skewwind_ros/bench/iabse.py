@@ -53,13 +53,14 @@ from skewwind_ros.flutter.bridge import DerivativeSE, ModalAero, ModalData, crit
 from skewwind_ros.flutter.derivatives import TabulatedDerivatives
 from skewwind_ros.structure import buffeting_response_fd, load_bridge, modal_model
 from skewwind_ros.structure.aeroelastic import wind_element_matrices
+from skewwind_ros.structure.grid import FrequencyGrid, response_grid
 from skewwind_ros.structure.imported import ModesData, validate_modes
 from skewwind_ros.wind.coherence import cross_spectral_blocks
 from skewwind_ros.wind.config import Storm
 
 __all__ = ["CASE_FILE", "IabseCase", "case_available", "load_case", "scanlan_derivatives", "build",
-           "admittance", "rms_response", "wawi_grid_hz", "storm", "normal_coefficients", "RAW_TO_SCANLAN",
-           "ROTATION_SIGN", "READINGS"]
+           "admittance", "rms_response", "wawi_grid_hz", "converged_grid", "IABSE_POINTS_PER_PEAK", "storm",
+           "normal_coefficients", "RAW_TO_SCANLAN", "ROTATION_SIGN", "READINGS"]
 
 #: ``../shared/data/iabse-2a/case.json`` beside the checkout (CI has ../shared there).
 CASE_FILE = Path(__file__).resolve().parents[2].parent / "shared" / "data" / "iabse-2a" / "case.json"
@@ -211,14 +212,49 @@ def storm(case: dict, U: float) -> Storm:
                  coherence_C=((0.0, w["Cuy"], w["Cuz"]), (0.0, 1.0, 1.0), (0.0, w["Cwy"], w["Cwz"])))
 
 
+def _aero(c: IabseCase, U: float):
+    """Callables ``f -> K_ae(f), C_ae(f)`` (n_f, nm, nm) of the derivative self-excited forces at speed U."""
+    ma = ModalAero(c.modal_data('midpoint'), c.self_excited(U))
+
+    def K(f):
+        return ma.modal_matrices(1.0, 2 * np.pi * np.asarray(f, float))[0]
+
+    def C(f):
+        return ma.modal_matrices(1.0, 2 * np.pi * np.asarray(f, float))[1]
+
+    return K, C
+
+
+#: points per peak of :func:`converged_grid`: the six RMS values within 0.2 % of the 3000-frequency grid at
+#: 15-60 m/s (0.44 % at the structural default 2; test/structure/test_iabse_2a.py)
+IABSE_POINTS_PER_PEAK = 3.0
+
+
+def converged_grid(c: IabseCase, U: float, points_per_peak: float = IABSE_POINTS_PER_PEAK) -> FrequencyGrid:
+    """The peak-resolving grid (structure/grid.py) of the case at speed U, in wind, on the reference code's
+    range ``[0, 4 rad/s]`` (the same integral as :func:`wawi_grid_hz`, with ~10x fewer frequencies)."""
+    K, C = _aero(c, U)
+    return response_grid(c.modal, K, C, f_max=float(wawi_grid_hz()[-1]), points_per_peak=points_per_peak)
+
+
 def rms_response(c: IabseCase, U: float, freqs_hz=None, self_excited: bool = True) -> dict:
     """Buffeting RMS at midspan and quarter span through ``buffeting_response_fd``.
+
+    ``freqs_hz``: None (the reference code's 3000-frequency grid, :func:`wawi_grid_hz`), ``'converged'``
+    (:func:`converged_grid`), a FrequencyGrid or an array of frequencies [Hz] (trapezoidal rule).
 
     Returns a dict with ``'mid'`` and ``'quarter'`` -> (lateral [m], vertical [m], torsion as edge
     displacement theta B/2 [m]) and the FDResult as ``'result'``.
     """
     br, mm = c.bridge, c.modal
-    f = wawi_grid_hz() if freqs_hz is None else np.asarray(freqs_hz, float)
+    if isinstance(freqs_hz, str):
+        if freqs_hz != "converged":
+            raise ValueError(f"freqs_hz: expected None, 'converged', a FrequencyGrid or an array, got "
+                             f"{freqs_hz!r}")
+        freqs_hz = converged_grid(c, U)
+    grid = freqs_hz if isinstance(freqs_hz, FrequencyGrid) else None
+    f = wawi_grid_hz() if freqs_hz is None else (grid.freqs_hz if grid is not None
+                                                 else np.asarray(freqs_hz, float))
     wm = wind_element_matrices(br, U, 0.0, coeffs=c.normal, rho=c.rho, approach="2d")
     A = admittance(f, U)[:, None, None, None] * wm.A_b[None]  # (n_f, n_el, 6, 3) Gs, input u, v, w in Gw
     st = storm(c.case, U)
@@ -228,8 +264,10 @@ def rms_response(c: IabseCase, U: float, freqs_hz=None, self_excited: bool = Tru
 
     K = C = None
     if self_excited:
-        K, C = ModalAero(c.modal_data('midpoint'), c.self_excited(U)).modal_matrices(1.0, 2 * np.pi * f)
-    res = buffeting_response_fd(mm, A, S_aa, f, T_GsGw=None, K_ae=K, C_ae=C, S_layout="cf")
+        Kf, Cf = _aero(c, U)
+        K, C = Kf(f), Cf(f)
+    res = buffeting_response_fd(mm, A, S_aa, f if grid is None else grid, T_GsGw=None, K_ae=K, C_ae=C,
+                                S_layout="cf")
     sd = res.std_nodes
     out = {k: (float(sd[i, 1]), float(sd[i, 2]), float(sd[i, 3] * B_DECK / 2))
            for k, i in (("mid", c.mid), ("quarter", c.quarter))}
@@ -237,16 +275,29 @@ def rms_response(c: IabseCase, U: float, freqs_hz=None, self_excited: bool = Tru
     return out
 
 
+def _timed(fn, rep: int):
+    """(last result, median wall [s], median CPU [s]) of ``rep`` calls."""
+    ws, cs, out = [], [], None
+    for _ in range(rep):
+        c0, t0 = time.process_time(), time.perf_counter()
+        out = fn()
+        ws.append(time.perf_counter() - t0)
+        cs.append(time.process_time() - c0)
+    return out, float(np.median(ws)), float(np.median(cs))
+
+
 def main(argv: list[str] | None = None) -> int:
-    """``skewwind bench iabse``: the rebuilt case against the benchmark's reference values (accuracy row).
+    """``skewwind bench iabse``: the rebuilt case against the benchmark's reference values (accuracy row),
+    and the buffeting RMS on the converged grid against the reference code's 3000-frequency grid (speed row).
 
     Prints, per speed, the RMS at midspan and quarter span (lateral, vertical, torsion as edge
-    displacement) of the project and the benchmark as ratios, the first rebuild's literal reading at 45 m/s,
-    U_cr, and the wall time of each ``buffeting_response_fd`` call on the reference code's 3000-frequency
-    grid.
+    displacement) of the project and the benchmark as ratios; then per speed the converged-grid call
+    (grid + response, median) against the 3000-frequency call, the largest relative difference of the six
+    RMS values and the CPU and wall ratios; the first rebuild's literal reading at 45 m/s, and U_cr.
     """
     ap = argparse.ArgumentParser(prog="skewwind bench iabse", description=main.__doc__)
     ap.add_argument("--quick", action="store_true", help="45 m/s only")
+    ap.add_argument("--repeat", type=int, default=5, help="calls per timing (median)")
     a = ap.parse_args(argv)
     if not case_available():
         print(f"IABSE step-2a case not found at {CASE_FILE}: nothing to run")
@@ -255,17 +306,28 @@ def main(argv: list[str] | None = None) -> int:
     rms = c.case["expected"]["rms"]
     speeds = [45] if a.quick else rms["U_m_s"]
     print("IABSE TG3.1 step 2a, RMS [m] project / benchmark (lateral, vertical, torsion edge), 3000 freqs")
+    ref = {}
     for U in speeds:
         i = rms["U_m_s"].index(U)
-        t0 = time.perf_counter()
-        r = rms_response(c, float(U))
-        dt = time.perf_counter() - t0
+        r = ref[U] = rms_response(c, float(U))
         for where, key in (("mid", "midspan_[lateral,vertical,torsion_edge]_m"),
                            ("quarter", "quarter_span_[lateral,vertical,torsion_edge]_m")):
-            ref = rms[key][i]
-            cells = "  ".join(f"{p:.4f}/{q:.3f} ({p / q:.3f})" for p, q in zip(r[where], ref))
+            cells = "  ".join(f"{p:.4f}/{q:.3f} ({p / q:.3f})" for p, q in zip(r[where], rms[key][i]))
             print(f"  U = {U:2d} m/s {where:7s}: {cells}")
-        print(f"  U = {U:2d} m/s call {dt:.2f} s")
+    rep = max(1, a.repeat)
+    print(f"buffeting RMS call, converged grid (grid + response, {IABSE_POINTS_PER_PEAK:g} points per peak) "
+          f"vs the reference code's 3000-frequency linear grid, medians of {rep} (baseline: the project's "
+          "own 3000-frequency run; wawi's buffeting path is not driven here, it needs wawi's element model: "
+          "issue 16 measured wawi 2.65 s on this case)")
+    for U in speeds:
+        _, w3, c3 = _timed(lambda U=U: rms_response(c, float(U)), max(1, rep // 2))
+        r, wg, cg = _timed(lambda U=U: rms_response(c, float(U), "converged"), rep)
+        d = max(abs(r[k][j] / ref[U][k][j] - 1) for k in ("mid", "quarter") for j in range(3))
+        n = r["result"].freqs_hz.size
+        print(f"  U = {U:2d} m/s: 3000 freqs {1e3 * c3:6.0f} ms CPU ({1e3 * w3:6.0f} wall); converged {n:3d} "
+              f"freqs {1e3 * cg:5.1f} ms CPU ({1e3 * wg:5.1f} wall); max |RMS diff| {100 * d:.2f} % "
+              f"(grid's own estimate {100 * r['result'].convergence.max_err():.2f} %); ratio {c3 / cg:4.0f}x "
+              f"CPU, {w3 / wg:4.0f}x wall")
     lit = rms_response(build(reading="literal"), 45.0)["mid"]
     print(f"  literal reading (issue 16), 45 m/s midspan lateral: {lit[0]:.4f} m "
           "(benchmark 0.316, peer 0.304)")

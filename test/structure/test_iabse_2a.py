@@ -150,3 +150,21 @@ def test_flutter_speed_and_mode_9_in_wind(case):
         z = np.interp(U, r.U, r.zeta[:, 8])
         assert f == pytest.approx(f_ref, rel=tol), U
         assert z == pytest.approx(z_ref, rel=tol), U
+
+
+@pytest.mark.parametrize("U", [15.0, 30.0, 45.0, 60.0])
+def test_converged_grid_rms_equals_the_3000_frequency_grid(case, U):
+    """The peak-resolving grid (about 85 frequencies, in wind) gives all six RMS values (midspan and quarter
+    span, lateral, vertical, torsion) within 0.5 % of the reference code's 3000-frequency linear grid
+    (measured <= 0.16 %), and its own error estimate stays below 1 %."""
+    ref = iabse.rms_response(case, U)
+    r = iabse.rms_response(case, U, "converged")
+    assert r["result"].freqs_hz.size < 150
+    for where in ("mid", "quarter"):
+        assert np.array(r[where]) == pytest.approx(np.array(ref[where]), rel=5e-3), where
+    assert r["result"].convergence.max_err() < 0.01
+
+
+def test_rms_response_rejects_an_unknown_grid_name(case):
+    with pytest.raises(ValueError, match="converged"):
+        iabse.rms_response(case, 45.0, "linear")
