@@ -92,24 +92,46 @@ class _Factor:
     """
 
     def __init__(self, L: np.ndarray, drop_tol: float = 1e-10, block: int = 25) -> None:
-        self.L = L
         m = L.shape[0]
-        off = np.abs(L[~np.eye(m, dtype=bool)])
+        a = np.abs(L)
+        a[np.diag_indices(m)] = 0.0
         self.diag = np.diag(L).copy()
         self.norm2 = np.einsum("ij,ij->i", L, L)
-        self.kind = "eye" if (off.size == 0 or off.max() < drop_tol) else "dense"
+        self.kind = "eye" if (m < 2 or a.max() < drop_tol) else "dense"
         if self.kind == "dense" and m >= 2 * block:
+            nb = -(-m // block)
+            ap = np.zeros((nb * block, nb * block))
+            ap[:m, :m] = a
+            big = ap.reshape(nb, block, nb, block).max(axis=(1, 3)) >= drop_tol  # tile maxima, one pass
             edges = list(range(0, m, block)) + [m]
             tiles = []
-            for bi in range(len(edges) - 1):
+            for bi in range(nb):
                 I = slice(edges[bi], edges[bi + 1])
                 for bj in range(bi + 1):
-                    J = slice(edges[bj], edges[bj + 1])
-                    if bi == bj or np.abs(L[I, J]).max() >= drop_tol:
+                    if bi == bj or big[bi, bj]:
+                        J = slice(edges[bj], edges[bj + 1])
                         tiles.append((I, J, np.ascontiguousarray(L[I, J].T)))
-            n_lower = (len(edges) - 1) * len(edges) // 2
+            n_lower = nb * (nb + 1) // 2
             if len(tiles) < 0.75 * n_lower:
                 self.kind, self.tiles = "blocks", tiles
+        # keep only what apply() needs (the simulator drops its stack of dense factors afterwards): the
+        # dense factor itself, the tiles, or nothing beyond the diagonal
+        self._L = np.array(L) if self.kind == "dense" else None
+        self._m = m
+        self.dot_next: np.ndarray | None = None
+
+    @property
+    def L(self) -> np.ndarray:
+        """The factor (m, m) as used by :meth:`apply` (entries below ``drop_tol`` outside the kept tiles
+        are zero; a copy for the block-sparse and diagonal kinds)."""
+        if self._L is not None:
+            return self._L
+        if self.kind == "eye":
+            return np.diag(self.diag)
+        out = np.zeros((self._m, self._m))
+        for I, J, LT in self.tiles:
+            out[I, J] = LT.T
+        return out
 
     def apply(self, Z: np.ndarray) -> np.ndarray:
         """``Z @ L.T`` for Z (2, K, m)."""
@@ -124,8 +146,12 @@ class _Factor:
 
 
 def prepare_factors(Lg: np.ndarray) -> list[_Factor]:
-    """Prepare a stack (n_g, m, m) of coarse factors for :func:`_apply_interpolated`."""
-    return [_Factor(L) for L in Lg]
+    """Prepare a stack (n_g, m, m) of coarse factors for :func:`_apply_interpolated` (each keeps the row
+    products with the next one, ``sum_j L_g,ij L_g+1,ij``, for the interpolated rows' norms)."""
+    ops = [_Factor(L) for L in Lg]
+    for g in range(len(ops) - 1):
+        ops[g].dot_next = np.einsum("ij,ij->i", Lg[g], Lg[g + 1])
+    return ops
 
 
 def _interp_plan(fg: np.ndarray, ops: list[_Factor], f: np.ndarray,
@@ -142,7 +168,12 @@ def _interp_plan(fg: np.ndarray, ops: list[_Factor], f: np.ndarray,
         g = int(g_idx[s0])
         w = w_all[s0:s1, None]
         A, B = ops[g], ops[g + 1]
-        gdot = A.diag * B.diag if (A.kind == "eye" and B.kind == "eye") else np.einsum("ij,ij->i", A.L, B.L)
+        if A.kind == "eye" and B.kind == "eye":
+            gdot = A.diag * B.diag
+        elif A.dot_next is not None:  # from the full factors (prepare_factors)
+            gdot = A.dot_next
+        else:
+            gdot = np.einsum("ij,ij->i", A.L, B.L)
         norm2 = (1 - w) ** 2 * A.norm2 + w**2 * B.norm2 + 2 * w * (1 - w) * gdot  # (K, m)
         want = 1.0 if target_norm2 is None else target_norm2[s0:s1]
         scale = np.sqrt(np.divide(want, norm2, out=np.zeros_like(norm2), where=norm2 > 0))
@@ -151,7 +182,8 @@ def _interp_plan(fg: np.ndarray, ops: list[_Factor], f: np.ndarray,
 
 
 def _apply_interpolated(fg: np.ndarray, Lg: np.ndarray | list, f: np.ndarray, Z: np.ndarray,
-                        target_norm2: np.ndarray | None = None, plan: list | None = None) -> np.ndarray:
+                        target_norm2: np.ndarray | None = None, plan: list | None = None,
+                        out: np.ndarray | None = None) -> np.ndarray:
     """Apply the frequency-interpolated factor to phase vectors.
 
     Parameters
@@ -164,6 +196,8 @@ def _apply_interpolated(fg: np.ndarray, Lg: np.ndarray | list, f: np.ndarray, Z:
         Squared row norms the interpolated factor must have at each fine frequency (None: 1).
     plan : list, optional
         Precomputed :func:`_interp_plan` for these arguments (streaming reuses it).
+    out : (2, n_f, m), optional
+        Where to write the result; may be ``Z`` itself (each interval is read before it is written).
 
     Returns
     -------
@@ -172,14 +206,18 @@ def _apply_interpolated(fg: np.ndarray, Lg: np.ndarray | list, f: np.ndarray, Z:
     """
     ops = Lg if isinstance(Lg, list) else prepare_factors(np.asarray(Lg))
     plan = _interp_plan(fg, ops, f, target_norm2) if plan is None else plan
-    out = np.empty_like(Z)
+    out = np.empty_like(Z) if out is None else out
     for s0, s1, g, w, scale in plan:  # loop over coarse intervals (~200), BLAS-3 inside
         A, B = ops[g], ops[g + 1]
         Zs = Z[:, s0:s1]
         if A.kind == "eye" and B.kind == "eye":
             out[:, s0:s1] = Zs * (((1 - w) * A.diag + w * B.diag) * scale)[None]
-        else:
-            out[:, s0:s1] = ((1 - w) * scale)[None] * A.apply(Zs) + (w * scale)[None] * B.apply(Zs)
+        else:  # (1 - w) scale (Z L_a^T) + w scale (Z L_b^T), without temporaries beyond the two products
+            Ya = A.apply(Zs)
+            Ya *= ((1 - w) * scale)[None]
+            Yb = B.apply(Zs)
+            Yb *= (w * scale)[None]
+            np.add(Ya, Yb, out=out[:, s0:s1])
     return out
 
 
@@ -223,8 +261,7 @@ class FieldSimulator:
         c = self.points - self.points.mean(axis=0)
         axis = np.linalg.svd(c, full_matrices=False)[2][0] if self.n_points > 1 else np.zeros(3)
         self.perm = np.argsort(c @ axis, kind="stable")
-        self._cache: dict[tuple, tuple[np.ndarray, np.ndarray, int]] = {}
-        self._ops: dict[tuple, list] = {}
+        self._ops: dict[tuple, tuple[np.ndarray, list, int]] = {}
         self._amp_cache: dict[int, tuple[np.ndarray, list]] = {}
 
     @property
@@ -245,81 +282,154 @@ class FieldSimulator:
                 f"{self.storm.max_unresolved_variance}); raise the sample rate or the length scale")
         return frac
 
+    def _unique_spectra(self, f: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Target auto-spectra (n_f, n_distinct, 3) of the distinct (U, sigma) of the points, and the index
+        (n_p,) of each point's row (a uniform girder has one)."""
+        key = np.column_stack([self.mean.U, self.mean.sigma])
+        uniq, inv = np.unique(key, axis=0, return_inverse=True)
+        S = auto_spectrum(f, uniq[:, 0], uniq[:, 1:], self.storm.length_scales, self.storm.spectrum)
+        return S, inv.ravel()
+
     def target_spectra(self, f: np.ndarray) -> np.ndarray:
         """Target auto-spectra (n_f, n_p, 3) [(m/s)^2/Hz] at frequencies f [Hz]."""
-        return auto_spectrum(f, self.mean.U, self.mean.sigma, self.storm.length_scales, self.storm.spectrum)
+        S, inv = self._unique_spectra(f)
+        return S[:, inv]
+
+    def _coarse_ops(self, f_lo: float, f_hi: float) -> tuple[np.ndarray, list, int]:
+        """Coarse grid (n_g,) [Hz] and, per component, the prepared factors (:func:`prepare_factors`) of the
+        coherence in the order ``self.perm``; built in chunks of frequencies, the dense stack never held."""
+        key = (round(f_lo, 15), round(f_hi, 15))
+        if key not in self._ops:
+            n_g = max(2, int(np.ceil(np.log(f_hi / f_lo) / np.log(self.coarse_ratio))) + 1)
+            fg = np.geomspace(f_lo, f_hi, n_g)
+            repairs, all_ops = 0, []
+            p = self.perm
+            for c in range(3):
+                decay = self.model.decay[c][p][:, p]  # exp(-f decay) in factorisation order
+                ops, prev = [], None
+                for g0 in range(0, n_g, 32):
+                    Lc, r = robust_cholesky(np.exp(-fg[g0:g0 + 32, None, None] * decay[None]))
+                    repairs += r
+                    for L in Lc:
+                        if prev is not None:
+                            ops[-1].dot_next = np.einsum("ij,ij->i", prev, L)
+                        ops.append(_Factor(L))
+                        prev = L
+                all_ops.append(ops)
+            self._ops[key] = (fg, all_ops, repairs)
+        return self._ops[key]
 
     def coarse_factors(self, f_lo: float, f_hi: float) -> tuple[np.ndarray, np.ndarray, int]:
         """Coarse grid (n_g,) [Hz] spanning [f_lo, f_hi] and Cholesky factors (3, n_g, n_p, n_p) of coh_c.
 
         The factors are of the coherence of the points in the order ``self.perm``:
-        ``L L^T = coh[perm][:, perm]``.
+        ``L L^T = coh[perm][:, perm]``; as the simulator applies them (entries below the drop tolerance
+        outside the kept tiles of the block-sparse factors are zero). A new stack at every call (the
+        simulator keeps only the prepared factors).
         """
-        key = (round(f_lo, 15), round(f_hi, 15))
-        if key not in self._cache:
-            n_g = max(2, int(np.ceil(np.log(f_hi / f_lo) / np.log(self.coarse_ratio))) + 1)
-            fg = np.geomspace(f_lo, f_hi, n_g)
-            L = np.empty((3, n_g, self.n_points, self.n_points))
-            repairs = 0
-            for c in range(3):
-                C = self.model.coherence(fg, c)[:, self.perm][:, :, self.perm]
-                L[c], r = robust_cholesky(C)
-                repairs += r
-            self._cache[key] = (fg, L, repairs)
-            self._ops[key] = [prepare_factors(L[c]) for c in range(3)]
-        return self._cache[key]
+        fg, ops, repairs = self._coarse_ops(f_lo, f_hi)
+        return fg, np.stack([np.stack([o.L for o in ops[c]]) for c in range(3)]), repairs
+
+    def _plans(self, n_t: int):
+        """(f, ops, plans, target std (n_p, 3), n_coarse, repairs) of an n_t-sample record; the
+        seed-independent parts, cached (streaming segments reuse them)."""
+        f = fft_frequencies(n_t, self.fs)
+        df = self.fs / n_t
+        f_hi = f[-1] if f.size > 1 else 2 * f[0]
+        fg, ops, repairs = self._coarse_ops(f[0], f_hi)
+        if n_t not in self._amp_cache:
+            if len(self._amp_cache) > 4:
+                self._amp_cache.clear()
+            S, inv = self._unique_spectra(f)  # amplitudes sqrt(2 S df) (n_f, n_distinct, 3), in place
+            S *= 2.0
+            S *= df
+            amp = np.sqrt(S, out=S)
+            plans = []
+            for c in range(3):  # fold the amplitudes (factorisation order) and the rFFT scale into the plan
+                amp_p = amp[:, inv[self.perm], c]
+                amp_p *= 0.5 * n_t
+                plans.append([(s0, s1, g, w, np.multiply(scale, amp_p[s0:s1], out=scale))
+                              for s0, s1, g, w, scale in _interp_plan(fg, ops[c], f, None)])
+                del amp_p
+            std = np.sqrt(np.sum(amp**2, axis=0) / 2)[inv]
+            self._amp_cache[n_t] = (std, plans)
+        std, plans = self._amp_cache[n_t]
+        return f, ops, plans, std, fg.size, repairs
+
+    def _component(self, c: int, n_t: int, f: np.ndarray, ops: list, plans: list, D,
+                   rng: np.random.Generator, Z: np.ndarray | None = None,
+                   X: np.ndarray | None = None) -> np.ndarray:
+        """rFFT coefficients (n_t//2 + 1, n_p) of component c in factorisation order (draws its phases).
+
+        ``Z`` (2, n_f, n_p) float and ``X`` (n_t//2 + 1, n_p) complex: work buffers reused between the
+        components (X is returned, filled).
+        """
+        n_f, m = f.size, self.n_points
+        Z = np.empty((2, n_f, m)) if Z is None else Z
+        X = np.empty((n_t // 2 + 1, m), dtype=complex) if X is None else X
+        rng.random(out=Z[1])  # = rng.uniform(0, 2 pi): the same doubles, 2 pi * u, the same stream
+        Z[1] *= 2.0 * np.pi
+        np.cos(Z[1], out=Z[0])
+        np.sin(Z[1], out=Z[1])
+        X[0] = 0.0
+        X[n_f + 1:] = 0.0
+        Xv = X[1:n_f + 1].view(float).reshape(n_f, m, 2).transpose(2, 0, 1)  # (2, n_f, m): re, im of X
+        _apply_interpolated(None, ops[c], f, Z, plan=plans[c], out=Xv)  # scaled, into X
+        if D is not None:
+            X[1:n_f + 1] *= D[:, self.perm]
+        return X
 
     def coefficients(self, n_t: int, rng: np.random.Generator) -> tuple[np.ndarray, dict]:
         """rFFT-layout Fourier coefficients (n_t//2 + 1, n_p, 3) whose ``irfft(n=n_t, axis=0)`` is the field.
 
         Draws, in this order, the phases of u, v and w: (n_f, n_p) uniforms each from ``rng``.
         """
-        f = fft_frequencies(n_t, self.fs)
-        df = self.fs / n_t
-        f_hi = f[-1] if f.size > 1 else 2 * f[0]
-        fg, Lg, repairs = self.coarse_factors(f[0], f_hi)
-        ops = self._ops[(round(f[0], 15), round(f_hi, 15))]
-        if n_t not in self._amp_cache:  # seed-independent parts, reused by streaming segments
-            if len(self._amp_cache) > 4:
-                self._amp_cache.clear()
-            amp_ = np.sqrt(2.0 * self.target_spectra(f) * df)  # (n_f, n_p, 3)
-            plans_ = []
-            for c in range(3):  # fold the amplitudes (factorisation order) and the rFFT scale into the plan
-                amp_p = 0.5 * n_t * amp_[:, self.perm, c]
-                plans_.append([(s0, s1, g, w, scale * amp_p[s0:s1])
-                               for s0, s1, g, w, scale in _interp_plan(fg, ops[c], f, None)])
-            self._amp_cache[n_t] = (amp_, plans_)
-        amp, plans = self._amp_cache[n_t]
+        f, ops, plans, std, n_coarse, repairs = self._plans(n_t)
         D = self.model.phase(f)
-        coef = np.zeros((n_t // 2 + 1, self.n_points, 3), dtype=complex)
-        Z = np.empty((2, f.size, self.n_points))
+        coef = np.empty((n_t // 2 + 1, self.n_points, 3), dtype=complex)
         for c in range(3):
-            phi = rng.uniform(0.0, 2.0 * np.pi, size=(f.size, self.n_points))
-            np.cos(phi, out=Z[0])
-            np.sin(phi, out=Z[1])
-            Yp = _apply_interpolated(fg, ops[c], f, Z, plan=plans[c])  # factorisation order, scaled
-            X = coef[1:f.size + 1, :, c]
-            X.real[:, self.perm] = Yp[0]
-            X.imag[:, self.perm] = Yp[1]
-            if D is not None:
-                X *= D
-        info = {"target_std_discrete": np.sqrt(np.sum(amp**2, axis=0) / 2), "n_coarse": fg.size,
-                "psd_repairs": repairs, "unresolved_fraction": self.unresolved_fraction}
+            coef[:, self.perm, c] = self._component(c, n_t, f, ops, plans, D, rng)
+        info = {"target_std_discrete": std, "n_coarse": n_coarse, "psd_repairs": repairs,
+                "unresolved_fraction": self.unresolved_fraction}
         return coef, info
 
-    def simulate(self, n_t: int | None = None, rng: np.random.Generator | int | None = None) -> FieldResult:
+    def simulate(self, n_t: int | None = None, rng: np.random.Generator | int | None = None,
+                 dtype=np.float64) -> FieldResult:
         """Simulate ``n_t`` samples (default ``storm.duration * fs``) of u, v, w at every point.
 
         ``rng``: a Generator, a seed, or None for ``storm.seed``. Same seed -> identical field.
+        ``dtype``: of ``uvw``; ``np.float32`` halves the output's memory (the field is computed in float64
+        and rounded once at the end: relative error <= 6e-8 of each sample).
+
+        The components are made one at a time (phases, factor, one inverse rFFT over the record), so the
+        working memory beyond the output is a few (n_t, n_p) arrays.
         """
         t0 = time.perf_counter()
         n_t = int(round(self.storm.duration * self.fs)) if n_t is None else int(n_t)
         rng = rng if isinstance(rng, np.random.Generator) else np.random.default_rng(
             self.storm.seed if rng is None else rng)
-        coef, info = self.coefficients(n_t, rng)
-        uvw = np.fft.irfft(coef, n=n_t, axis=0)
-        info["seconds"] = time.perf_counter() - t0
+        f, ops, plans, std, n_coarse, repairs = self._plans(n_t)
+        D = self.model.phase(f)
+        m = self.n_points
+        uvw = np.empty((n_t, m, 3), dtype=dtype)
+        inv = np.argsort(self.perm)
+        X, x = np.empty((n_t // 2 + 1, m), dtype=complex), np.empty((n_t, m))
+        Z = x.reshape(-1)[:2 * f.size * m].reshape(2, f.size, m)  # the phases live in x until the FFT
+        for c in range(3):
+            _irfft_into(self._component(c, n_t, f, ops, plans, D, rng, Z, X), n_t, x)
+            for r0 in range(0, n_t, 4096):  # back to the caller's point order, in row blocks
+                uvw[r0:r0 + 4096, :, c] = x[r0:r0 + 4096, inv]
+        info = {"target_std_discrete": std, "n_coarse": n_coarse, "psd_repairs": repairs,
+                "unresolved_fraction": self.unresolved_fraction, "seconds": time.perf_counter() - t0}
         return FieldResult(t=np.arange(n_t) / self.fs, uvw=uvw, mean=self.mean, info=info)
+
+
+def _irfft_into(X: np.ndarray, n_t: int, out: np.ndarray) -> None:
+    """``out[:] = irfft(X, n=n_t, axis=0)`` without a new array where numpy's FFT takes ``out`` (>= 2.0)."""
+    try:
+        np.fft.irfft(X, n=n_t, axis=0, out=out)
+    except TypeError:  # numpy < 2.0
+        out[:] = np.fft.irfft(X, n=n_t, axis=0)
 
 
 def simulate_field(points: np.ndarray, storm: Storm, n_t: int | None = None,

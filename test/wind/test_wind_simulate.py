@@ -177,13 +177,16 @@ def test_block_sparse_factors_and_point_order_bookkeeping():
     shuffle = np.random.default_rng(5).permutation(100)
     sim_s = FieldSimulator(pts[shuffle], STORM)
     f = fft_frequencies(4096, STORM.sample_rate)
-    sim_s.coarse_factors(f[0], f[-1])
-    ops = sim_s._ops[(round(f[0], 15), round(f[-1], 15))]
-    blocks = [o for o in ops[0] if o.kind == "blocks"]
+    fg, ops, _ = sim_s._coarse_ops(f[0], f[-1])
+    p = sim_s.perm
+    L_full = np.linalg.cholesky(sim_s.model.coherence(fg, 0)[:, p][:, :, p])  # dense, nothing dropped
+    blocks = [g for g, o in enumerate(ops[0]) if o.kind == "blocks"]
     assert blocks, "the block-sparse path must be exercised"
     Z = np.random.default_rng(0).standard_normal((2, 7, 100))
-    for o in blocks:
-        np.testing.assert_allclose(o.apply(Z), Z @ o.L.T, rtol=0, atol=100 * 1e-10 * np.abs(Z).max())
+    for g in blocks:
+        o = ops[0][g]
+        np.testing.assert_allclose(o.apply(Z), Z @ L_full[g].T, rtol=0, atol=100 * 1e-10 * np.abs(Z).max())
+        np.testing.assert_allclose(o.L, L_full[g], rtol=0, atol=1e-10)
     a = FieldSimulator(pts, STORM).simulate(4096, rng=3).uvw
     b = sim_s.simulate(4096, rng=3).uvw
     np.testing.assert_allclose(b, a[:, shuffle], rtol=0, atol=1e-12)
