@@ -27,6 +27,7 @@ import time
 import tracemalloc
 
 import numpy as np
+from numpy.lib.stride_tricks import sliding_window_view
 
 from skewwind_ros.structure import (
     ModalIntegrator,
@@ -71,7 +72,13 @@ def _saa_factory(br, sigma=(3.0, 2.4, 1.5), Lx=(150.0, 50.0, 15.0), C=(10.0, 6.5
     # a uniformly divided girder has ~n_el distinct separations: exp on those, then a gather (the set-up
     # once, not per call; separations rounded to 1 um change the coherence by < 1e-9)
     du, inv = np.unique(np.round(d, 6), return_inverse=True)
+    n = br.n_el
     inv = inv.reshape(-1)
+    # equal elements along a circular arc: the separation depends on |i - j| only (Toeplitz); then each
+    # (n, n) block is a strided window of one (2n - 1) vector, copied row by row instead of gathered
+    ij = np.abs(np.arange(n)[:, None] - np.arange(n)[None, :])
+    first = inv[:n]
+    toeplitz = n > 1 and np.array_equal(inv.reshape(n, n), first[ij])
     buf = {}
 
     def S(f):
@@ -79,11 +86,16 @@ def _saa_factory(br, sigma=(3.0, 2.4, 1.5), Lx=(150.0, 50.0, 15.0), C=(10.0, 6.5
         # next; a fresh 30 MB array per chunk costs more in page faults than the spectra themselves)
         out = buf.get(f.size)
         if out is None:
-            out = buf[f.size] = np.empty((f.size, 3, br.n_el, br.n_el))
+            out = buf[f.size] = np.empty((f.size, 3, n, n))
         for c in range(3):
             Sa = sigma[c] ** 2 * 4 * Lx[c] / U_MEAN / (1 + 6 * f * Lx[c] / U_MEAN) ** (5 / 3)
             coh = np.exp(-(C[c] / U_MEAN) * f[:, None] * du[None]) * Sa[:, None]  # (n_f, n_distinct)
-            np.take(coh, inv, axis=1, out=out[:, c].reshape(f.size, -1))
+            if toeplitz:
+                v = coh[:, first]  # (n_f, n): the value at separation |i - j|
+                row = np.concatenate([v[:, :0:-1], v], axis=1)  # (n_f, 2n - 1), row[n - 1 + k] = v[|k|]
+                out[:, c] = sliding_window_view(row, n, axis=1)[:, ::-1]  # [i, j] = row[n - 1 - i + j]
+            else:
+                np.take(coh, inv, axis=1, out=out[:, c].reshape(f.size, -1))
         return out
 
     return S

@@ -15,7 +15,11 @@ from __future__ import annotations
 
 import argparse
 import os
+from pathlib import Path
+import re
 import resource
+import subprocess
+import sys
 import time
 import tracemalloc
 
@@ -61,6 +65,36 @@ def _peak_mib(fn) -> float:
     return peak / 2**20
 
 
+def _storm(dur: float, fs: float) -> Storm:
+    return Storm(U=30.0, direction_from=np.radians(250.0), I=(0.14, 0.12, 0.08), L=(160.0, 40.0, 13.5),
+                 spectrum="n400", sample_rate=fs, duration=dur, seed=1)
+
+
+def process_run(n_p: int, n_t: int) -> int:
+    """What the whole-process row measures: one simulation of the case, float32 output."""
+    res = FieldSimulator(girder(n_p), _storm(n_t / 10.0, 10.0)).simulate(n_t, rng=1, dtype=np.float32)
+    print(f"std u v w {res.uvw[:, :, 0].std():.3f} {res.uvw[:, :, 1].std():.3f} {res.uvw[:, :, 2].std():.3f}")
+    return 0
+
+
+def _whole_process(n_p: int, n_t: int) -> tuple[float, float, float] | None:
+    """(wall [s], CPU user+sys [s], peak RSS [MiB]) of ``process_run`` in a fresh interpreter, or None."""
+    if not Path("/usr/bin/time").exists():
+        return None
+    env = dict(os.environ, OPENBLAS_NUM_THREADS="1", OMP_NUM_THREADS="1")
+    p = subprocess.run(["/usr/bin/time", "-v", sys.executable, "-m", "skewwind_ros.bench.wind", "--process",
+                        str(n_p), str(n_t)], capture_output=True, text=True, env=env, timeout=600)
+    if p.returncode != 0:
+        print(p.stdout + p.stderr)
+        return None
+    e = p.stderr
+    m = re.search(r"Elapsed \(wall clock\) time.*: (?:(\d+):)?(\d+):([\d.]+)", e)
+    wall = (float(m.group(1) or 0) * 3600 + float(m.group(2)) * 60 + float(m.group(3))) if m else float("nan")
+    cpu = sum(float(x) for x in re.findall(r"(?:User|System) time \(seconds\): ([\d.]+)", e))
+    rss = float(re.search(r"Maximum resident set size \(kbytes\): (\d+)", e).group(1)) / 1024
+    return wall, cpu, rss
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog="skewwind bench wind", description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="50 points, 10 min (smoke run)")
@@ -68,7 +102,10 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--blas-threads", type=int, default=1,
                     help="BLAS threads for the whole run (fast, baseline, stream alike; needs threadpoolctl; "
                          "0 = leave the library default). 1 is fastest on this oversubscribed 2-core machine")
+    ap.add_argument("--process", nargs=2, type=int, metavar=("N_P", "N_T"), help=argparse.SUPPRESS)
     args = ap.parse_args(argv)
+    if args.process:
+        return process_run(*args.process)
     if args.blas_threads > 0:
         try:
             # lazy: optional dependency (ImportError below)
@@ -88,11 +125,12 @@ def _bench_simulation(args: argparse.Namespace, pts: np.ndarray, storm: Storm, n
     n_p, fs = pts.shape[0], storm.sample_rate
     FieldSimulator(pts[:3], storm).simulate(64, rng=0)  # warm-up: module imports are not timed
     sim, t_setup = _timed(lambda: FieldSimulator(pts, storm), "setup")
-    res, t_sim = _timed(lambda: sim.simulate(n_t, rng=1), "sim")
-    m_fast = _peak_mib(lambda: FieldSimulator(pts, storm).simulate(n_t, rng=1))
-    print(f"fast: setup {t_setup:.2f} s (mean wind, coherence model), simulate {t_sim:.2f} s "
-          f"({res.info['n_coarse']} coarse factorisation frequencies per component), "
-          f"peak traced memory {m_fast:.0f} MiB (output alone {res.uvw.nbytes / 2**20:.0f} MiB)")
+    res, t_sim = _timed(lambda: sim.simulate(n_t, rng=1, dtype=np.float32), "sim")
+    m_fast = _peak_mib(lambda: FieldSimulator(pts, storm).simulate(n_t, rng=1, dtype=np.float32))
+    print(f"fast: setup {t_setup:.2f} s (mean wind, coherence model), simulate {t_sim:.2f} s wall, "
+          f"{_CPU['sim']:.2f} s CPU ({res.info['n_coarse']} coarse factorisation frequencies per component, "
+          f"float32 output), peak traced memory {m_fast:.0f} MiB (output alone {res.uvw.nbytes / 2**20:.0f} "
+          "MiB)")
     t_fast = t_setup + t_sim
 
     f = fft_frequencies(n_t, fs)
@@ -110,7 +148,14 @@ def _bench_simulation(args: argparse.Namespace, pts: np.ndarray, storm: Storm, n
     cpu_base = _CPU["base"] * f.size / k_sub.size
     print(f"speed-up fast vs baseline (setup + simulate vs scaled baseline): wall {t_base / t_fast:.0f}x, "
           f"CPU {cpu_base / cpu_fast:.0f}x; fast total wall {t_fast:.2f} s, CPU {cpu_fast:.2f} s "
-          f"(target < 10 s, >= 10x)")
+          f"(target <= 2.5 s, issue 16)")
+    wp = _whole_process(n_p, n_t)
+    if wp is None:
+        print("fast, whole process: /usr/bin/time not available")
+    else:
+        print(f"fast, whole process (fresh interpreter: imports, set-up, simulate, float32 output; "
+              f"/usr/bin/time -v): wall {wp[0]:.2f} s, CPU {wp[1]:.2f} s, peak RSS {wp[2]:.0f} MiB "
+              "(target <= 0.6 GB)")
     return sim, res, f, k_sub
 
 
@@ -190,8 +235,7 @@ def _bench_streams(pts: np.ndarray, storm: Storm, quick: bool) -> None:
 
 def _run(args: argparse.Namespace) -> int:
     n_p, dur, fs = (50, 600.0, 10.0) if args.quick else (200, 3600.0, 10.0)
-    storm = Storm(U=30.0, direction_from=np.radians(250.0), I=(0.14, 0.12, 0.08), L=(160.0, 40.0, 13.5),
-                  spectrum="n400", sample_rate=fs, duration=dur, seed=1)
+    storm = _storm(dur, fs)
     pts = girder(n_p)
     n_t = int(dur * fs)
     print(f"case: {n_p} points x 3 components x {dur:.0f} s at {fs} Hz = {n_t} samples "

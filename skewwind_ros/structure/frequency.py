@@ -379,7 +379,7 @@ def _chunk_spectra(S_aa, sl: slice, fc: np.ndarray, n_el: int, S_layout: str) ->
     else:
         raise ValueError(f"S_aa: expected (n_f, 3, {n_el}, {n_el}), (3, n_f, {n_el}, {n_el}) or "
                          f"(n_f, {3 * n_el}, {3 * n_el}) for a chunk of {nc} frequencies, got {S.shape}")
-    if not np.all(np.isfinite(S)):
+    if not np.isfinite(np.sum(S)) and not np.all(np.isfinite(S)):  # one pass; the exact check only then
         raise ValueError(f"S_aa: NaN/inf at frequencies {fc[~np.isfinite(S).reshape(nc, -1).all(1)][:3]}")
     if np.iscomplexobj(S) and not np.any(S.imag):  # no quad-spectra: real arithmetic (half the flops)
         S = S.real

@@ -204,3 +204,16 @@ def test_inhomogeneous_wind_field_follows_local_targets(tmp_path):
     np.testing.assert_allclose(runs[0].info["target_std_discrete"] / runs[0].mean.sigma, 1, atol=0.08)
     # per point, 6 records: relative std of the std ~ 2.3 % / sqrt(6) ~ 1 % (u, worst case): 4 sigma
     np.testing.assert_array_less(np.abs(ratio - 1), 0.04)
+
+
+def test_float32_output_and_the_coefficient_path_agree():
+    """simulate(dtype=float32) is the float64 field rounded once; irfft of coefficients() (the streaming
+    path) is the same field as simulate() from the same seed."""
+    pts = _points(30)
+    sim = FieldSimulator(pts, STORM)
+    a = sim.simulate(3000, rng=4).uvw
+    b = sim.simulate(3000, rng=4, dtype=np.float32).uvw
+    assert b.dtype == np.float32
+    np.testing.assert_array_equal(b, a.astype(np.float32))
+    coef, _ = sim.coefficients(3000, np.random.default_rng(4))
+    np.testing.assert_allclose(np.fft.irfft(coef, n=3000, axis=0), a, rtol=0, atol=1e-12)
