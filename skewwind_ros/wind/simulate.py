@@ -359,24 +359,26 @@ class FieldSimulator:
     def _component(self, c: int, n_t: int, f: np.ndarray, ops: list, plans: list, D,
                    rng: np.random.Generator, Z: np.ndarray | None = None,
                    X: np.ndarray | None = None) -> np.ndarray:
-        """rFFT coefficients (n_t//2 + 1, n_p) of component c in factorisation order (draws its phases).
+        """rFFT coefficients of component c, points first: (n_p, n_t//2 + 1), rows in factorisation order
+        (draws its phases).
 
-        ``Z`` (2, n_f, n_p) float and ``X`` (n_t//2 + 1, n_p) complex: work buffers reused between the
-        components (X is returned, filled).
+        ``Z`` (2, n_f, n_p) float and ``X`` (n_p, n_t//2 + 1) complex: work buffers reused between the
+        components (X is returned, filled). Points first, so each point's inverse FFT runs over contiguous
+        memory.
         """
         n_f, m = f.size, self.n_points
         Z = np.empty((2, n_f, m)) if Z is None else Z
-        X = np.empty((n_t // 2 + 1, m), dtype=complex) if X is None else X
+        X = np.empty((m, n_t // 2 + 1), dtype=complex) if X is None else X
         rng.random(out=Z[1])  # = rng.uniform(0, 2 pi): the same doubles, 2 pi * u, the same stream
         Z[1] *= 2.0 * np.pi
         np.cos(Z[1], out=Z[0])
         np.sin(Z[1], out=Z[1])
-        X[0] = 0.0
-        X[n_f + 1:] = 0.0
-        Xv = X[1:n_f + 1].view(float).reshape(n_f, m, 2).transpose(2, 0, 1)  # (2, n_f, m): re, im of X
+        X[:, 0] = 0.0
+        X[:, n_f + 1:] = 0.0
+        Xv = X[:, 1:n_f + 1].view(float).reshape(m, n_f, 2).transpose(2, 1, 0)  # (2, n_f, m): re, im of X
         _apply_interpolated(None, ops[c], f, Z, plan=plans[c], out=Xv)  # scaled, into X
         if D is not None:
-            X[1:n_f + 1] *= D[:, self.perm]
+            X[:, 1:n_f + 1] *= D[:, self.perm].T
         return X
 
     def coefficients(self, n_t: int, rng: np.random.Generator) -> tuple[np.ndarray, dict]:
@@ -388,7 +390,7 @@ class FieldSimulator:
         D = self.model.phase(f)
         coef = np.empty((n_t // 2 + 1, self.n_points, 3), dtype=complex)
         for c in range(3):
-            coef[:, self.perm, c] = self._component(c, n_t, f, ops, plans, D, rng)
+            coef[:, self.perm, c] = self._component(c, n_t, f, ops, plans, D, rng).T
         info = {"target_std_discrete": std, "n_coarse": n_coarse, "psd_repairs": repairs,
                 "unresolved_fraction": self.unresolved_fraction}
         return coef, info
@@ -413,23 +415,23 @@ class FieldSimulator:
         m = self.n_points
         uvw = np.empty((n_t, m, 3), dtype=dtype)
         inv = np.argsort(self.perm)
-        X, x = np.empty((n_t // 2 + 1, m), dtype=complex), np.empty((n_t, m))
+        X, x = np.empty((m, n_t // 2 + 1), dtype=complex), np.empty((m, n_t))
         Z = x.reshape(-1)[:2 * f.size * m].reshape(2, f.size, m)  # the phases live in x until the FFT
         for c in range(3):
             _irfft_into(self._component(c, n_t, f, ops, plans, D, rng, Z, X), n_t, x)
-            for r0 in range(0, n_t, 4096):  # back to the caller's point order, in row blocks
-                uvw[r0:r0 + 4096, :, c] = x[r0:r0 + 4096, inv]
+            for r0 in range(0, n_t, 4096):  # back to the caller's point order and (n_t, n_p), in blocks
+                uvw[r0:r0 + 4096, :, c] = x[inv, r0:r0 + 4096].T
         info = {"target_std_discrete": std, "n_coarse": n_coarse, "psd_repairs": repairs,
                 "unresolved_fraction": self.unresolved_fraction, "seconds": time.perf_counter() - t0}
         return FieldResult(t=np.arange(n_t) / self.fs, uvw=uvw, mean=self.mean, info=info)
 
 
 def _irfft_into(X: np.ndarray, n_t: int, out: np.ndarray) -> None:
-    """``out[:] = irfft(X, n=n_t, axis=0)`` without a new array where numpy's FFT takes ``out`` (>= 2.0)."""
+    """``out[:] = irfft(X, n=n_t, axis=-1)`` without a new array where numpy's FFT takes ``out`` (>= 2.0)."""
     try:
-        np.fft.irfft(X, n=n_t, axis=0, out=out)
+        np.fft.irfft(X, n=n_t, axis=-1, out=out)
     except TypeError:  # numpy < 2.0
-        out[:] = np.fft.irfft(X, n=n_t, axis=0)
+        out[:] = np.fft.irfft(X, n=n_t, axis=-1)
 
 
 def simulate_field(points: np.ndarray, storm: Storm, n_t: int | None = None,
