@@ -1,0 +1,162 @@
+"""One case of a study: the FD buffeting response on the converged grid, or the flutter U_cr of a direction.
+
+Shared per process (built once, cached by bridge / approach / direction, never re-sent per task): the modal
+model, and per direction and approach the **unit aeroelastic bases** at U = 1 m/s. The quasi-steady
+matrices of the theory core scale exactly with the mean speed (checked to 1e-16): ``A_b(U) = U A_b(1)``,
+``K_AE(U) = U^2 K_AE(1)``, ``C_AE(U) = U C_AE(1)`` (eqs. 59-64 and 113-117: the loads are
+``1/2 rho U^2 B C``, their motion derivatives carry ``U^2`` for displacements and ``U`` for velocities),
+so a case only scales three arrays. Turbulence: Kaimal auto-spectra (wind/spectra.py) with
+``sigma = (1, r_v, r_w) I_u U`` and Davenport coherence ``exp(-C_c f d / U)`` over the element separations.
+
+Response quantities per case (the envelope over the girder nodes, Gs components): ``y`` lateral, ``z``
+vertical [m], ``rx`` torsion [rad]: the largest std, its estimated relative error (the grid's nested rule),
+the zero up-crossing rate at that node, the Davenport peak factor and the expected maximum ``g sigma``; the
+largest vertical acceleration std; and the full nodal arrays.
+"""
+
+from __future__ import annotations
+
+from functools import lru_cache
+import time
+import traceback
+
+import numpy as np
+
+from skewwind_ros.structure import buffeting_response_fd, load_bridge, modal_aero_matrices, modal_model
+from skewwind_ros.structure.aeroelastic import wind_element_matrices
+from skewwind_ros.structure.grid import response_grid
+from skewwind_ros.wind.spectra import auto_spectrum
+
+__all__ = ["QUANTITIES", "compute_case", "compute_flutter", "run_task"]
+
+#: response quantity -> Gs DOF column of the nodal arrays
+QUANTITIES = {"y": 1, "z": 2, "rx": 3}
+
+
+@lru_cache(maxsize=4)
+def _modal(bridge: str, n_modes: int):
+    br = load_bridge(bridge)
+    return modal_model(br, n_modes if br.kind == "fe" else None)
+
+
+@lru_cache(maxsize=4)
+def _separations(bridge: str, n_modes: int) -> tuple[np.ndarray, np.ndarray]:
+    """Distinct element-midpoint separations [m] and the gather index (n_el * n_el,)."""
+    br = _modal(bridge, n_modes).bridge
+    d = np.linalg.norm(br.mid[:, None, :] - br.mid[None, :, :], axis=-1)
+    du, inv = np.unique(np.round(d, 6), return_inverse=True)
+    return du, inv.reshape(-1)
+
+
+@lru_cache(maxsize=256)
+def unit_bases(bridge: str, n_modes: int, approach: str, direction_deg: float):
+    """(A_b(1) (n_el, 6, 3), K_ae(1), C_ae(1) (nm, nm)) at U = 1 m/s for a direction [deg] (cached)."""
+    mm = _modal(bridge, n_modes)
+    wm = wind_element_matrices(mm.bridge, 1.0, np.deg2rad(direction_deg), 0.0, approach=approach)
+    K, C = modal_aero_matrices(mm, wm.K_AE, wm.C_AE)
+    return wm.A_b, K, C
+
+
+def _spectra(bridge: str, n_modes: int, U: float, I_u: float, turb: dict):
+    """S_aa(f) callable (n_f, 3, n_el, n_el) [(m/s)^2/Hz] (module docstring)."""
+    br = _modal(bridge, n_modes).bridge
+    du, inv = _separations(bridge, n_modes)
+    r_v, r_w = turb["ratio_vw"]
+    sig = I_u * U * np.array([[1.0, r_v, r_w]])
+    L = np.asarray(turb["length_scale_m"], dtype=float)
+    C = np.asarray(turb["coherence_decay"], dtype=float)
+
+    def S(f):
+        Sa = auto_spectrum(f, np.array([U]), sig, L, "kaimal")[:, 0, :]  # (n_f, 3): uniform wind
+        out = np.empty((f.size, 3, br.n_el, br.n_el))
+        for c in range(3):
+            coh = np.exp(-(C[c] / U) * f[:, None] * du[None]) * Sa[:, c, None]
+            np.take(coh, inv, axis=1, out=out[:, c].reshape(f.size, -1))
+        return out
+
+    return S
+
+
+def compute_case(payload: dict, case) -> dict:
+    """The FD response of one case: a dict of scalars and arrays (module docstring)."""
+    st, turb = payload["settings"], payload["turbulence"]
+    nm = int(st["n_modes"])
+    mm = _modal(case.bridge, nm)
+    A1, K1, C1 = unit_bases(case.bridge, nm, case.approach, float(case.direction_deg))
+    U = float(case.U_mps)
+    Kae, Cae = U * U * K1, U * C1
+    grid = response_grid(mm, Kae, Cae, points_per_peak=float(st["points_per_peak"]))
+    res = buffeting_response_fd(mm, U * A1, _spectra(case.bridge, nm, U, float(case.I_u), turb), grid,
+                                K_ae=Kae, C_ae=Cae, duration_s=float(st["duration_s"]), keep_spectra=False)
+    out = {"n_freqs": np.int64(len(grid)), "std_nodes": res.std_nodes, "std_nodes_acc": res.std_nodes_acc,
+           "nu_nodes": res.nu_nodes, "peak_factor": res.peak_factor, "extreme_nodes": res.extreme_nodes,
+           "std_rel_err": res.convergence.std_rel_err, "acc_rel_err": res.convergence.acc_rel_err}
+    for q, c in QUANTITIES.items():
+        i = int(np.argmax(res.std_nodes[:, c]))
+        out[f"sigma_{q}"] = np.float64(res.std_nodes[i, c])
+        out[f"err_{q}"] = np.float64(res.convergence.std_rel_err[i, c])
+        out[f"nu_{q}"] = np.float64(res.nu_nodes[i, c])
+        out[f"g_{q}"] = np.float64(res.peak_factor[i, c])
+        out[f"max_{q}"] = np.float64(res.extreme_nodes[:, c].max())
+        out[f"node_{q}"] = np.int64(i)
+    out["sigma_acc_z"] = np.float64(res.std_nodes_acc[:, 2].max())
+    if not np.isfinite(out["sigma_y"]):
+        raise FloatingPointError("non-finite response (beyond flutter?)")
+    return out
+
+
+def compute_flutter(payload: dict, task) -> dict:
+    """U_cr = min(flutter, divergence) [m/s] of one bridge, approach and direction (NaN: none below U_max)."""
+    from skewwind_ros import theory
+    from skewwind_ros.flutter.bridge import (
+        critical_speed_fast,
+        quasi_steady_2d,
+        quasi_steady_3d,
+        select_modes,
+    )
+
+    st = payload["settings"]
+    mm = _modal(task.bridge, int(st["n_modes"]))
+    br = mm.bridge
+    sel = select_modes(mm.classes, mm.freqs_hz) if br.kind == "fe" else None
+    md = _modal_data(task.bridge, int(st["n_modes"]), None if sel is None else tuple(int(i) for i in sel))
+    sec = str(br.aero_section[0])
+    b = np.deg2rad(float(task.direction_deg))
+    if task.approach == "3d":
+        se = quasi_steady_3d(br.T_LsGs, theory.load_coefficients(sec), 1.0, b, 0.0, br.B)
+    else:
+        se = quasi_steady_2d(br.T_LsGs, theory.load_normal_coefficients(sec), 1.0, b, 0.0, br.B, br.H)
+    r = critical_speed_fast(md, se, U_max=float(st["flutter_U_max_mps"]))
+    u_f = float(r.U_cr) if r.found else float("nan")
+    return {"U_flutter": np.float64(u_f), "U_div": np.float64(r.U_div),
+            "U_cr": np.float64(np.fmin(u_f, float(r.U_div))),
+            "f_cr": np.float64(r.f_cr if r.found else float("nan"))}
+
+
+@lru_cache(maxsize=4)
+def _modal_data(bridge: str, n_modes: int, sel):
+    from skewwind_ros.flutter.bridge import ModalData
+
+    return ModalData.from_modal_model(_modal(bridge, n_modes), None if sel is None else np.asarray(sel))
+
+
+def run_task(payload: dict, task) -> dict:
+    """Compute a case or a flutter task with one BLAS thread; never raises (an error is returned).
+
+    Returns ``{"key", "ok", "result" (dict of arrays) or "error" (one line), "traceback", "seconds"}``.
+    """
+    try:
+        from threadpoolctl import threadpool_limits
+    except ImportError:  # optional: then OPENBLAS_NUM_THREADS=1 in the worker environment does it
+        threadpool_limits = None
+    t0 = time.perf_counter()
+    try:
+        if threadpool_limits is not None:
+            with threadpool_limits(1):
+                res = (compute_flutter if task.key.startswith("flutter-") else compute_case)(payload, task)
+        else:
+            res = (compute_flutter if task.key.startswith("flutter-") else compute_case)(payload, task)
+        return {"key": task.key, "ok": True, "result": res, "seconds": time.perf_counter() - t0}
+    except Exception as exc:  # noqa: BLE001 - a failing case is recorded with its error, the study goes on
+        return {"key": task.key, "ok": False, "error": f"{type(exc).__name__}: {' '.join(str(exc).split())}",
+                "traceback": traceback.format_exc(limit=6), "seconds": time.perf_counter() - t0}
