@@ -29,6 +29,14 @@ def files(tmp_path):
     (tmp_path / "bomb.yaml").write_text(BOMB)
     (tmp_path / "sup.yaml").write_text("nodes:\n  - {name: a, node: anemometer, respwn: true}\n")
     (tmp_path / "corrupt.mcap").write_bytes(b"not an MCAP file\n" * 20)  # skewwind info
+    study = "study: {n_modes: 2, flutter: false}\ngrid: {bridge: [section_2dof], U_mps: [20.0]%s}\n"
+    (tmp_path / "st_empty.yaml").write_text(study % ", I_u: []")
+    (tmp_path / "st_ok.yaml").write_text(study % "")
+    sector = "{direction_deg: 0.0, width_deg: 90.0, probability: 1.0, k: 2.0, A_mps: 10.0}"
+    clim = f"climate: {{sectors: [{sector}]}}\n"
+    (tmp_path / "st_clim.yaml").write_text(study % ", direction_deg: [200.0]" + clim)
+    (tmp_path / "st_other.store").mkdir()
+    (tmp_path / "st_other.store" / "study.json").write_text('{"config_hash": "another"}')
     return tmp_path
 
 
@@ -97,6 +105,13 @@ CASES = [
     (["estimate", "{d}/absent_bag"], "absent_bag"),
     (["estimate", "x", "--tau-s", "0"], "argument --tau-s: 0: must be > 0 s"),
     (["estimate", "x", "--bridge", "nosuch"], "unknown bridge 'nosuch'"),
+    (["study", "run", "{d}/st_empty.yaml"], "grid: the study has no cases (an empty axis)"),
+    (["study", "run", "{d}/st_clim.yaml"], "direction outside the climate"),
+    (["study", "run", "{d}/st_ok.yaml", "--scheduler", "tcp://127.0.0.1:9", "--connect-timeout-s", "1"],
+     "cannot reach the Dask scheduler tcp://127.0.0.1:9"),
+    (["study", "run", "{d}/st_ok.yaml", "--store", "{d}/st_other.store"], "store of another study"),
+    (["study", "report", "{d}/st_ok.yaml", "--store", "{d}/absent.store"], "no study store here"),
+    (["study", "run", "{d}/st_ok.yaml", "--typo"], "unrecognized arguments: --typo"),
     (["nosuchcommand"], "unknown command 'nosuchcommand'"),
 ]
 

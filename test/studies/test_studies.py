@@ -1,0 +1,177 @@
+"""Studies: config validation, deterministic keys/seeds, the store (resume, refusal, atomicity), failures,
+long-term statistics against a closed form and Monte Carlo, serial vs LocalCluster with a killed worker."""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import signal
+import threading
+
+import numpy as np
+import pytest
+from scipy import optimize, special
+
+from skewwind_ros.configkit import ConfigError
+from skewwind_ros.studies import Store, StoreMismatchError, run_study, study_from_mapping, study_report
+from skewwind_ros.studies.longterm import (
+    YEAR_S,
+    Climate,
+    ResponseModel,
+    Sector,
+    iform_value,
+    monte_carlo_exceedance,
+    n_year_value,
+)
+
+CLIMATE = {"sectors": [{"direction_deg": 0.0, "width_deg": 180.0, "probability": 0.6, "k": 2.0,
+                        "A_mps": 10.0},
+                       {"direction_deg": 180.0, "width_deg": 180.0, "probability": 0.4, "k": 2.0,
+                        "A_mps": 8.0}]}
+
+
+def small(**over):
+    """A small study: the Bergsoysund bridge with 2 modes, 3 directions x 2 speeds (cheap cases)."""
+    d = {"study": {"name": "t", "seed": 5, "n_modes": 2, "flutter": False},
+         "grid": {"bridge": ["bergsoysund"], "U_mps": [20.0, 30.0], "direction_deg": [0.0, 20.0, 180.0],
+                  "approach": ["3d"]},
+         "climate": CLIMATE}
+    for k, v in over.items():
+        d[k] = {**d.get(k, {}), **v} if isinstance(v, dict) else v
+    return d
+
+
+# ------------------------------------------------------------------------------------------ config
+def test_unknown_key_has_did_you_mean_and_bounds_are_checked():
+    with pytest.raises(ConfigError, match=r"grid.U_mp.*did you mean 'U_mps'"):
+        study_from_mapping(small(grid={"U_mp": [1.0]}))
+    with pytest.raises(ConfigError, match=r"grid.U_mps.*must be <= 150 m/s"):
+        study_from_mapping(small(grid={"U_mps": [500.0]}))
+    with pytest.raises(ConfigError, match="the study has no cases"):
+        study_from_mapping(small(grid={"direction_deg": []}))
+    with pytest.raises(ConfigError, match="direction outside the climate"):
+        study_from_mapping(small(climate={"sectors": [{**CLIMATE["sectors"][0], "probability": 1.0,
+                                                       "width_deg": 90.0}]}))
+    with pytest.raises(ConfigError, match="must sum to 1"):
+        study_from_mapping(small(climate={"sectors": [{**CLIMATE["sectors"][0], "probability": 0.5}]}))
+
+
+def test_case_keys_and_seeds_do_not_depend_on_the_order():
+    a = study_from_mapping(small())
+    b = study_from_mapping(small(grid={"U_mps": [30.0, 20.0], "direction_deg": [180.0, 20.0, 0.0]}))
+    assert {(c.key, c.seed) for c in a.cases} == {(c.key, c.seed) for c in b.cases}
+    assert len({c.seed for c in a.cases}) == len(a.cases)
+    c = study_from_mapping(small(study={"seed": 6}))
+    assert {x.key for x in c.cases} == {x.key for x in a.cases}  # the key is the case, the seed the study's
+    assert not {x.seed for x in c.cases} & {x.seed for x in a.cases}
+    assert c.config_hash != a.config_hash
+
+
+def test_events_csv(tmp_path):
+    (tmp_path / "ev.csv").write_text("U_mps,direction_deg,I_u\n25,10,0.12\n31,200,0.1\n")
+    s = study_from_mapping(small(events="ev.csv"), base_dir=tmp_path)
+    assert sorted((c.U_mps, c.direction_deg) for c in s.cases) == [(25.0, 10.0), (31.0, 200.0)]
+    (tmp_path / "bad.csv").write_text("U_mps,direction_deg\n25,10\n")
+    with pytest.raises(ConfigError, match=r"missing column\(s\) \['I_u'\]"):
+        study_from_mapping(small(events="bad.csv"), base_dir=tmp_path)
+
+
+# ------------------------------------------------------------------------------------------ store
+def _arrays(store):
+    return {k: store.read(k)[1] for k in sorted(store.done_keys())}
+
+
+def test_serial_run_resume_refusal_and_failure(tmp_path):
+    spec = study_from_mapping(small(grid={"bridge": ["bergsoysund", "nosuch_bridge"]}, climate=None))
+    store = Store.open(tmp_path / "s", spec)
+    (store.cases_dir / ".tmp-x.npz-1").write_bytes(b"half")  # an interrupted write
+    store = Store.open(tmp_path / "s", spec)
+    assert not list(store.cases_dir.glob(".tmp-*"))
+    s = run_study(spec, store, serial=True)
+    assert (s.done, s.failed) == (6, 6)  # the unknown bridge fails case by case, the others go on
+    assert all("nosuch_bridge" in f["error"] for f in store.failures())
+    meta, arr = store.read(sorted(store.done_keys())[0])
+    assert meta["config_hash"] == spec.config_hash and meta["code_version"] and meta["seed"] is not None
+    assert arr["std_nodes"].shape[1] == 6 and 0 <= float(arr["err_z"]) < 0.05
+    before = _arrays(store)
+    s2 = run_study(spec, Store.open(tmp_path / "s", spec), serial=True)
+    assert (s2.skipped, s2.done, s2.failed) == (6, 0, 6)  # stored cases skipped, failed ones retried
+    assert _arrays(store).keys() == before.keys()
+    idx = json.loads((tmp_path / "s" / "index.json").read_text())
+    assert len(idx["rows"]) == 6
+    other = study_from_mapping(small(study={"seed": 9}))
+    with pytest.raises(StoreMismatchError, match="store of another study"):
+        Store.open(tmp_path / "s", other)
+
+
+def test_report_has_longterm_and_ratio(tmp_path):
+    spec = study_from_mapping(small(grid={"approach": ["3d", "2d"]}))
+    store = Store.open(tmp_path / "r", spec)
+    run_study(spec, store, serial=True)
+    text = study_report(spec, store)
+    assert "3D / 2D+1D ratio of sigma_z" in text
+    assert "50-year z [m]" in text and "IFORM" in text
+
+
+# ------------------------------------------------------------------------------------------ long term
+def test_longterm_against_closed_form():
+    """Rayleigh short-term (one peak per period), sigma = a U, Weibull k = 2: P(X > x) = z K1(z),
+    z = sqrt(2) x / (a A) (int_0^inf exp(-c/t - b t) dt = 2 sqrt(c/b) K1(2 sqrt(bc)))."""
+    a, A, T = 0.01, 10.0, 600.0
+    U = np.array([5.0, 10.0, 40.0])
+    m = ResponseModel([0.0], U, [a * U], [[0.2, 0.2, 0.2]])
+    clim = Climate((Sector(0.0, 360.0, 1.0, 2.0, A),))
+    for N in (1.0, 50.0):
+        p = T / (N * YEAR_S)
+        zN = optimize.brentq(lambda z, p=p: z * special.k1(z) - p, 1e-6, 200.0, xtol=1e-14)
+        exact = zN * a * A / math.sqrt(2.0)
+        x, share = n_year_value(N, m, clim, T, "rayleigh")
+        assert x == pytest.approx(exact, rel=2e-4)
+        assert share == pytest.approx([1.0])
+
+
+def test_longterm_against_monte_carlo_and_iform():
+    clim = Climate((Sector(0.0, 180.0, 0.7, 2.0, 10.0), Sector(180.0, 180.0, 0.3, 2.5, 12.0)))
+    U = np.array([10.0, 20.0, 30.0, 40.0])
+    m = ResponseModel([0.0, 180.0], U, [0.002 * U**2.2, 0.001 * U**2.5], [[0.1, 0.12, 0.13, 0.14]] * 2)
+    T = 600.0
+    N = 0.02  # a return period with p = 1/(N yr/T) ~ 1e-2: enough Monte Carlo hits
+    x, share = n_year_value(N, m, clim, T)
+    p = T / (N * YEAR_S)
+    est, se = monte_carlo_exceedance(x, m, clim, T, 200_000, seed=1)
+    assert abs(est - p) < 4 * se
+    xi, per_dir = iform_value(N, m, clim, T)
+    assert xi == pytest.approx(per_dir.max())
+    assert 0.8 * x < xi < 1.3 * x  # IFORM is an approximation of the same N-year value
+    assert share.sum() == pytest.approx(1.0)
+
+
+# ------------------------------------------------------------------------------------------ cluster
+def test_serial_and_local_cluster_are_bit_identical_with_a_killed_worker(tmp_path):
+    pytest.importorskip("distributed")
+    spec = study_from_mapping(small(grid={"U_mps": [15.0, 20.0, 25.0, 30.0, 35.0, 40.0]}))
+    ser = Store.open(tmp_path / "serial", spec)
+    run_study(spec, ser, serial=True)
+    dist = Store.open(tmp_path / "dist", spec)
+    killed = []
+
+    def killer(client):
+        pids = list(client.run(os.getpid).values())
+
+        def go():  # wait on a count (the first stored case), never on a duration
+            while not dist.done_keys() and not killed:
+                threading.Event().wait(0.02)
+            os.kill(pids[0], signal.SIGKILL)
+            killed.append(pids[0])
+
+        threading.Thread(target=go, daemon=True).start()
+
+    s = run_study(spec, dist, n_workers=2, on_client=killer)
+    assert killed
+    assert s.failed == 0 and s.done == len(spec.cases)
+    a, b = _arrays(ser), _arrays(dist)
+    assert a.keys() == b.keys() and len(a) == len(spec.cases)
+    for k in a:
+        for name in a[k]:
+            assert np.array_equal(a[k][name], b[k][name]), (k, name)
