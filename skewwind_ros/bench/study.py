@@ -66,11 +66,11 @@ def main(argv: list[str] | None = None) -> int:
           f"{t_stop:.2f} s, RSS per idle worker {np.mean(list(rss.values())):.0f} MiB")
     print(f"scheduling overhead: {1e3 * t_over:.2f} ms per task ({n_noop} no-op tasks, 2 workers)")
 
-    n_dir = max(1, n_cases // 4)
+    n_dir = max(1, min(72, n_cases // 4))
     speeds = np.linspace(20.0, 40.0, int(np.ceil(n_cases / n_dir)))
     cfg = {"study": {"name": "bench", "seed": 1, "n_modes": nm, "flutter": False},
-           "grid": {"U_mps": [float(u) for u in speeds], "direction_deg": [float(d) for d in
-                                                                           np.arange(n_dir) * 15.0],
+           "grid": {"U_mps": [float(u) for u in speeds],
+                    "direction_deg": [float(d) for d in np.arange(n_dir) * (360.0 / n_dir)],
                     "approach": ["3d"]}}
     spec = study_from_mapping(cfg)
     with tempfile.TemporaryDirectory() as tmp:
