@@ -175,3 +175,23 @@ def test_serial_and_local_cluster_are_bit_identical_with_a_killed_worker(tmp_pat
     for k in a:
         for name in a[k]:
             assert np.array_equal(a[k][name], b[k][name]), (k, name)
+
+
+def test_interrupt_then_resume_is_complete_and_identical(tmp_path):
+    spec = study_from_mapping(small())
+    ref = Store.open(tmp_path / "ref", spec)
+    run_study(spec, ref, serial=True)
+    st = Store.open(tmp_path / "st", spec)
+
+    def ctrl_c(done, failed):
+        if done == 2:
+            raise KeyboardInterrupt
+
+    with pytest.raises(KeyboardInterrupt):
+        run_study(spec, st, serial=True, progress=ctrl_c)
+    assert len(st.done_keys()) == 2
+    s = run_study(spec, Store.open(tmp_path / "st", spec), serial=True)
+    assert (s.skipped, s.done) == (2, len(spec.cases) - 2)
+    a, b = _arrays(ref), _arrays(st)
+    assert a.keys() == b.keys()
+    assert all(np.array_equal(a[k][n], b[k][n]) for k in a for n in a[k])
