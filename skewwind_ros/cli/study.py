@@ -16,6 +16,7 @@ def _parser() -> Parser:
     ap.add_argument("--scheduler", help="address of a running Dask scheduler (tcp://host:8786)")
     ap.add_argument("--workers", type=positive_int, default=2,
                     help="worker processes of the embedded LocalCluster (default 2)")
+    ap.add_argument("--png", help="report: also write the figures (polar, map, return period) here")
     ap.add_argument("--connect-timeout-s", type=number(float, gt=0, le=600, unit="s"), default=10.0,
                     help="connect timeout for --scheduler [s]")
     return ap
@@ -50,4 +51,9 @@ def main(argv: list[str] | None = None) -> int:
             print(f"  failed {f['key']}: {f['error']}")
         return 0
     print(study_report(spec, store))
+    if a.png:
+        from skewwind_ros.studies.plots import plot_study
+
+        for p in plot_study(spec, store, a.png):
+            print(f"figure: {p}")
     return 0

@@ -112,6 +112,11 @@ def test_report_has_longterm_and_ratio(tmp_path):
     text = study_report(spec, store)
     assert "3D / 2D+1D ratio of sigma_z" in text
     assert "50-year z [m]" in text and "IFORM" in text
+    from skewwind_ros.studies.plots import plot_study
+
+    names = sorted(p.name for p in plot_study(spec, store, tmp_path / "png"))
+    assert names == ["map_bergsoysund_2d.png", "map_bergsoysund_3d.png", "polar_bergsoysund.png",
+                     "return_period.png"]
 
 
 # ------------------------------------------------------------------------------------------ long term
@@ -195,3 +200,12 @@ def test_interrupt_then_resume_is_complete_and_identical(tmp_path):
     a, b = _arrays(ref), _arrays(st)
     assert a.keys() == b.keys()
     assert all(np.array_equal(a[k][n], b[k][n]) for k in a for n in a[k])
+
+
+@pytest.mark.parametrize("name", ["demo", "polar"])
+def test_shipped_studies_are_valid(name):
+    from skewwind_ros.configkit import share_path
+    from skewwind_ros.studies import load_study
+
+    spec = load_study(share_path(f"config/studies/{name}.yaml"))
+    assert spec.cases and spec.climate is not None
