@@ -50,7 +50,7 @@ def main(argv: list[str] | None = None) -> int:
     print(f"cores {os.cpu_count()}, load average {os.getloadavg()[0]:.1f} (other jobs share the machine)")
     t0 = time.perf_counter()
     cluster = LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None,
-                           env=dict(WORKER_ENV), silence_logs=40)
+                           host="127.0.0.1", env=dict(WORKER_ENV), silence_logs=40)
     client = Client(cluster)
     t_start = time.perf_counter() - t0
     rss = client.run(_rss_mib)

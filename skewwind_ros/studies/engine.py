@@ -3,7 +3,8 @@
 * ``scheduler=None, serial=True``: every task in this process (one BLAS thread by threadpoolctl).
 * ``scheduler=None``: an in-process-started ``distributed.LocalCluster`` with ``n_workers`` separate worker
   processes, one thread each, ``OPENBLAS_NUM_THREADS=OMP_NUM_THREADS=MKL_NUM_THREADS=1`` in their
-  environment (threads sharing a multi-threaded OpenBLAS ran 40x slower here), no dashboard; stopped at
+  environment (threads sharing a multi-threaded OpenBLAS ran 40x slower here), no dashboard, bound to
+  127.0.0.1; stopped at
   the end.
 * ``scheduler="tcp://host:8786"``: a running scheduler (connect timeout ``connect_timeout_s``; an
   unreachable one is a user error).
@@ -109,7 +110,8 @@ def run_study(spec, store: Store, *, serial: bool = False, scheduler: str | None
     cluster = None
     if scheduler is None:
         cluster = LocalCluster(n_workers=n_workers, threads_per_worker=1, processes=True,
-                               dashboard_address=None, env=dict(WORKER_ENV), silence_logs=40)
+                               dashboard_address=None, host="127.0.0.1", env=dict(WORKER_ENV),
+                               silence_logs=40)
         engine = f"LocalCluster({n_workers} workers)"
         client = Client(cluster)
     else:
