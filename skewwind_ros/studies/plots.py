@@ -36,23 +36,30 @@ def plot_study(spec, store, out_dir: str | Path) -> list[Path]:
         by_bridge.setdefault((br, I), {})[ap] = tab
     for (br, I), aps in by_bridge.items():
         qs = [q for q in ("y", "z", "rx") if all(f"sigma_{q}" in tab for tab in aps.values())]
-        fig = plt.figure(figsize=(4.2 * len(qs), 4.6))
+        alld = np.unique(np.concatenate([tab["dirs"] for tab in aps.values()]))
+        fig = plt.figure(figsize=(4.2 * len(qs), 5.0))
+        styles = {"3d": ("C0", 2.2), "2d": ("C3", 1.2)}
         for k, q in enumerate(qs):
             ax = fig.add_subplot(1, len(qs), k + 1, projection="polar")
             for ap, tab in sorted(aps.items()):
                 j = tab["U"].size - 1  # the highest speed
-                th = np.deg2rad(np.append(tab["dirs"], tab["dirs"][0]))
-                for name, style in ((f"sigma_{q}", "-"), (f"max_{q}", ":")):
-                    v = tab[name][:, j]
-                    ax.plot(th, np.append(v, v[0]), style, marker=".", lw=1.4,
+                col, lw = styles.get(ap, ("C2", 1.2))
+                for name, ls in ((f"sigma_{q}", "-"), (f"max_{q}", ":")):
+                    v = np.full(alld.size, np.nan)  # a direction without a stored case is a gap, not a chord
+                    v[np.searchsorted(alld, tab["dirs"])] = tab[name][:, j]
+                    th = np.deg2rad(np.append(alld, alld[0]))
+                    ax.plot(th, np.append(v, v[0]), ls, color=col, marker=".", ms=3, lw=lw,
                             label=f"{ap.upper()} {'sigma' if name.startswith('sigma') else 'expected max'}")
             ax.set_theta_zero_location("N")
             ax.set_theta_direction(-1)
-            ax.set_title(f"{_NAMES[q]}\nU = {tab['U'][-1]:g} m/s", fontsize=9)
+            ax.tick_params(labelsize=7)
+            ax.set_title(f"{_NAMES[q]}, U = {tab['U'][-1]:g} m/s", fontsize=9, pad=14)
             if k == 0:
-                ax.legend(loc="lower left", bbox_to_anchor=(-0.2, -0.25), fontsize=7)
-        fig.suptitle(f"{br}, I_u = {I:g}: response vs direction beta_G (3D vs 2D+1D)", fontsize=10)
-        fig.tight_layout()
+                handles, labels = ax.get_legend_handles_labels()
+        fig.legend(handles, labels, loc="lower center", ncol=4, fontsize=8)
+        fig.suptitle(f"{br}, I_u = {I:g}: response vs direction beta_G, 3D vs 2D+1D (gaps: 2D+1D undefined)",
+                     fontsize=10)
+        fig.tight_layout(rect=(0, 0.07, 1, 0.95))
         p = out / f"polar_{br}.png"
         fig.savefig(p, dpi=100)
         plt.close(fig)
@@ -77,8 +84,11 @@ def plot_study(spec, store, out_dir: str | Path) -> list[Path]:
             if tab["U"].size < 2 or np.isnan(tab["sigma_z"]).any():
                 continue
             m = ResponseModel(tab["dirs"], tab["U"], tab["sigma_z"], tab["nu_z"])
-            x = [n_year_value(n, m, spec.climate, spec.settings.duration_s, spec.longterm.short_term)[0]
-                 for n in N]
+            try:
+                x = [n_year_value(n, m, spec.climate, spec.settings.duration_s, spec.longterm.short_term)[0]
+                     for n in N]
+            except ValueError:  # a climate sector without a stored direction (failed cases): see the report
+                continue
             ax.semilogx(N, x, marker=".", label=f"{br} {ap.upper()}")
             drawn = True
         if drawn:

@@ -44,6 +44,7 @@ def study_tables(spec, store) -> dict:
                 tab[name] = a
         out_g[g] = tab
     lt: dict = {}
+    notes: list[str] = []
     T = spec.settings.duration_s
     if spec.climate is not None:
         for g, tab in out_g.items():
@@ -51,8 +52,17 @@ def study_tables(spec, store) -> dict:
                 continue
             for q in qs:
                 if np.isnan(tab[f"sigma_{q}"]).any():
+                    notes.append(f"{g[0]} {g[1].upper()} I_u={g[2]:g} {q}: no long-term value (cases missing "
+                                 "in the direction x speed grid)")
                     continue
                 m = ResponseModel(tab["dirs"], tab["U"], tab[f"sigma_{q}"], tab[f"nu_{q}"])
+                try:
+                    spec.climate.direction_weights(m.directions_deg)
+                except ValueError as exc:
+                    why = getattr(exc, "why", str(exc))
+                    notes.append(f"{g[0]} {g[1].upper()} I_u={g[2]:g} {q}: no long-term value ({why}: failed "
+                                 "cases?)")
+                    continue
                 for N in spec.longterm.return_period_yr:
                     x, share = n_year_value(N, m, spec.climate, T, spec.longterm.short_term)
                     xi, xi_d = iform_value(N, m, spec.climate, T, spec.longterm.short_term)
@@ -64,12 +74,14 @@ def study_tables(spec, store) -> dict:
         if ap != "3d" or (br, "2d", I) not in out_g:
             continue
         t2 = out_g[(br, "2d", I)]
-        if not (np.array_equal(t2["dirs"], tab["dirs"]) and np.array_equal(t2["U"], tab["U"])):
+        if not np.array_equal(t2["U"], tab["U"]):
             continue
+        common = np.intersect1d(tab["dirs"], t2["dirs"])
+        i3, i2 = np.searchsorted(tab["dirs"], common), np.searchsorted(t2["dirs"], common)
         for q in (*qs, "acc_z"):
             with np.errstate(divide="ignore", invalid="ignore"):
-                ratio[(br, I, q)] = tab[f"sigma_{q}"] / t2[f"sigma_{q}"]
-    return {"groups": out_g, "flutter": dict(flutter), "longterm": lt, "ratio": ratio}
+                ratio[(br, I, q)] = (common, tab[f"sigma_{q}"][i3] / t2[f"sigma_{q}"][i2])
+    return {"groups": out_g, "flutter": dict(flutter), "longterm": lt, "ratio": ratio, "notes": notes}
 
 
 def study_report(spec, store) -> str:
@@ -93,17 +105,17 @@ def study_report(spec, store) -> str:
                 e = np.nanmax([tab[f"err_{q}"][i, j] for q in ("y", "z", "rx") if f"err_{q}" in tab])
                 cells.append(" ".join(f"{v:.3g}" for v in s) + f" ({100 * e:.1g}%)")
             L.append(f"  {d:9.1f} " + " ".join(f"{c:>26}" for c in cells))
-    for (br, I, q), r in sorted(t["ratio"].items()):
-        tab = t["groups"][(br, "3d", I)]
+    for (br, I, q), (dirs, r) in sorted(t["ratio"].items()):
         L.append(f"\n3D / 2D+1D ratio of sigma_{q} [{unit[q]}], {br}, I_u = {I:g} (rows direction, "
                  "columns U):")
-        for i, d in enumerate(tab["dirs"]):
+        for i, d in enumerate(dirs):
             L.append(f"  {d:9.1f} " + " ".join(f"{v:8.3f}" for v in r[i]))
     for (br, ap), fl in sorted(t["flutter"].items()):
         L.append(f"\nflutter U_cr = min(flutter, divergence) [m/s], {br}, {ap.upper()}: " + ", ".join(
             f"{d:g} deg: {u:.1f}" for d, u in sorted(fl.items())))
     if spec.climate is None:
         L.append("\nno climate in the study file: no long-term statistics")
+    L += [f"\nnote: {n}" for n in t["notes"]]
     for ((br, ap, I), q, N), v in sorted(t["longterm"].items(), key=lambda kv: str(kv[0])):
         L.append(f"\n{N:g}-year {q} [{unit[q]}], {br}, {ap.upper()}, I_u = {I:g}: full long-term "
                  f"{v['x_N']:.4g}, IFORM {v['iform']:.4g} ({100 * (v['iform'] / v['x_N'] - 1):+.1f} %), "
