@@ -32,11 +32,15 @@ import numpy as np
 
 import skewwind_ros
 
-__all__ = ["Store", "StoreMismatchError", "code_version"]
+__all__ = ["Store", "StoreMismatchError", "StoreWriteError", "code_version"]
 
 
 class StoreMismatchError(ValueError):
     """The store was made by another study (another config hash)."""
+
+
+class StoreWriteError(ValueError):
+    """A shard could not be written (disk full, read-only, quota): the run stops, nothing half-written."""
 
 
 def code_version() -> str:
@@ -51,12 +55,22 @@ def code_version() -> str:
 
 
 def _atomic_write(path: Path, data: bytes) -> None:
+    """Write to a temporary name, fsync, rename (atomic); an OSError leaves no file and raises
+    :class:`StoreWriteError` naming the path and the reason."""
     tmp = path.parent / f".tmp-{path.name}-{os.getpid()}"
-    with open(tmp, "wb") as fh:
-        fh.write(data)
-        fh.flush()
-        os.fsync(fh.fileno())
-    os.replace(tmp, path)
+    try:
+        with open(tmp, "wb") as fh:
+            fh.write(data)
+            fh.flush()
+            os.fsync(fh.fileno())
+        os.replace(tmp, path)
+    except OSError as exc:
+        try:
+            tmp.unlink(missing_ok=True)
+        except OSError:
+            pass
+        raise StoreWriteError(f"{path}: cannot write the study store ({exc.strerror or exc}); the cases "
+                              "stored so far are intact, free space and rerun to resume") from None
 
 
 class Store:

@@ -209,3 +209,29 @@ def test_shipped_studies_are_valid(name):
 
     spec = load_study(share_path(f"config/studies/{name}.yaml"))
     assert spec.cases and spec.climate is not None
+
+
+def test_full_disk_stops_the_run_cleanly(tmp_path, monkeypatch):
+    import errno
+
+    from skewwind_ros.studies import store as store_mod
+    from skewwind_ros.studies.store import StoreWriteError
+
+    spec = study_from_mapping(small())
+    st = Store.open(tmp_path / "d", spec)
+    real = os.replace
+    calls = []
+
+    def replace(src, dst):
+        calls.append(dst)
+        if len(calls) > 2:  # two shards fit, then the disk is full
+            raise OSError(errno.ENOSPC, "No space left on device")
+        return real(src, dst)
+
+    monkeypatch.setattr(store_mod.os, "replace", replace)
+    with pytest.raises(StoreWriteError, match="No space left on device"):
+        run_study(spec, st, serial=True)
+    assert len(st.done_keys()) == 2 and not list(st.cases_dir.glob(".tmp-*"))
+    monkeypatch.setattr(store_mod.os, "replace", real)
+    s = run_study(spec, Store.open(tmp_path / "d", spec), serial=True)
+    assert (s.skipped, s.done) == (2, len(spec.cases) - 2)
