@@ -8,7 +8,7 @@ study:
 grid:
   bridge: [bjornafjorden_curved_5km]
   U_mps: [20.0, 30.0, 40.0]
-  direction_deg: [0.0, 30.0, 60.0, 180.0, 270.0]
+  direction_deg: [0.0, 30.0, 60.0, 180.0, 300.0]
   I_u: [0.10]
   approach: [3d, 2d]
 turbulence:

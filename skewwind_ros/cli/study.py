@@ -11,7 +11,7 @@ def _parser() -> Parser:
     ap = Parser(prog="skewwind study", description=__doc__)
     ap.add_argument("action", choices=("run", "status", "report"))
     ap.add_argument("study", help="study YAML file (config/studies/*.yaml, docs/studies.md)")
-    ap.add_argument("--store", help="store directory (default: the study file with suffix .store)")
+    ap.add_argument("--store", help="store directory (default: <study file stem>.store in the current dir)")
     ap.add_argument("--serial", action="store_true", help="run every case in this process (no cluster)")
     ap.add_argument("--scheduler", help="address of a running Dask scheduler (tcp://host:8786)")
     ap.add_argument("--workers", type=positive_int, default=2,
@@ -28,7 +28,7 @@ def main(argv: list[str] | None = None) -> int:
     from skewwind_ros.studies.engine import Progress
 
     spec = load_study(a.study)
-    root = Path(a.store) if a.store else Path(a.study).with_suffix(".store")
+    root = Path(a.store) if a.store else Path(Path(a.study).stem + ".store")  # in the current folder
     if a.action == "run":
         if a.serial and a.scheduler:
             raise ValueError("--serial and --scheduler exclude each other")

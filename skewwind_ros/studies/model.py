@@ -31,9 +31,12 @@ __all__ = ["QUANTITIES", "compute_case", "compute_flutter", "run_task"]
 
 #: response quantity -> Gs DOF column of the nodal arrays
 QUANTITIES = {"y": 1, "z": 2, "rx": 3}
+#: modes computed for the flutter basis of an FE bridge, then selected by kind (flutter.bridge.select_modes:
+#: the lowest lateral, vertical and torsional modes), whatever ``study.n_modes`` is (as twin/flutter_stage.py)
+FLUTTER_MIN_MODES = 100
 
 
-@lru_cache(maxsize=4)
+@lru_cache(maxsize=6)
 def _modal(bridge: str, n_modes: int):
     br = load_bridge(bridge)
     return modal_model(br, n_modes if br.kind == "fe" else None)
@@ -116,10 +119,14 @@ def compute_flutter(payload: dict, task) -> dict:
     )
 
     st = payload["settings"]
-    mm = _modal(task.bridge, int(st["n_modes"]))
+    nm = int(st["n_modes"])
+    mm = _modal(task.bridge, nm)
+    if mm.bridge.kind == "fe" and nm < FLUTTER_MIN_MODES:  # the flutter basis is chosen by kind (as the twin)
+        nm = FLUTTER_MIN_MODES
+        mm = _modal(task.bridge, nm)
     br = mm.bridge
     sel = select_modes(mm.classes, mm.freqs_hz) if br.kind == "fe" else None
-    md = _modal_data(task.bridge, int(st["n_modes"]), None if sel is None else tuple(int(i) for i in sel))
+    md = _modal_data(task.bridge, nm, None if sel is None else tuple(int(i) for i in sel))
     sec = str(br.aero_section[0])
     b = np.deg2rad(float(task.direction_deg))
     if task.approach == "3d":
