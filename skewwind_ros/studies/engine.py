@@ -124,7 +124,7 @@ def run_study(spec, store: Store, *, serial: bool = False, scheduler: str | None
     try:
         if on_client is not None:
             on_client(client)
-        pl = client.scatter(payload, broadcast=True)
+        [pl] = client.scatter([payload], broadcast=True)  # one future (a bare dict would scatter per key)
         by_key = {t.key: t for t in todo}
         futs = [client.submit(run_task, pl, t, key=t.key, pure=False, retries=2) for t in todo]
         for fut in as_completed(futs):
