@@ -7,7 +7,6 @@ import json
 import math
 import os
 import signal
-import threading
 
 import numpy as np
 import pytest
@@ -159,21 +158,16 @@ def test_serial_and_local_cluster_are_bit_identical_with_a_killed_worker(tmp_pat
     ser = Store.open(tmp_path / "serial", spec)
     run_study(spec, ser, serial=True)
     dist = Store.open(tmp_path / "dist", spec)
-    killed = []
+    pids, killed = [], []
 
-    def killer(client):
-        pids = list(client.run(os.getpid).values())
-
-        def go():  # wait on a count (the first stored case), never on a duration
-            while not dist.done_keys() and not killed:
-                threading.Event().wait(0.02)
+    def progress(done, failed):  # after the first stored case, with the others pending: kill -9 a worker
+        if done == 1 and not killed:
             os.kill(pids[0], signal.SIGKILL)
             killed.append(pids[0])
 
-        threading.Thread(target=go, daemon=True).start()
-
-    s = run_study(spec, dist, n_workers=2, on_client=killer)
-    assert killed
+    s = run_study(spec, dist, n_workers=2, progress=progress,
+                  on_client=lambda client: pids.extend(client.run(os.getpid).values()))
+    assert killed and len(pids) == 2
     assert s.failed == 0 and s.done == len(spec.cases)
     a, b = _arrays(ser), _arrays(dist)
     assert a.keys() == b.keys() and len(a) == len(spec.cases)
