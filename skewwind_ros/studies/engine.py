@@ -53,7 +53,7 @@ class RunSummary:
 class Progress:
     """A progress line (cases done / total, rate, ETA) to a stream, at most every ``every_s`` seconds."""
 
-    def __init__(self, total: int, stream=sys.stderr, every_s: float = 1.0):
+    def __init__(self, total: int, stream=None, every_s: float = 1.0):
         self.total, self.stream, self.every_s = total, stream, every_s
         self.t0 = time.perf_counter()
         self.last = -1e9
@@ -68,7 +68,7 @@ class Progress:
         eta = (self.total - done - failed) / rate if rate > 0 else float("inf")
         eta_s = f"{eta:.0f} s" if eta != float("inf") else "?"
         print(f"  {done + failed}/{self.total} tasks ({failed} failed), {rate:.2f}/s, ETA {eta_s}",
-              file=self.stream, flush=True)
+              file=self.stream or sys.stderr, flush=True)  # (sys.stderr now: it may have been redirected)
 
 
 def _tasks(spec, store: Store):

@@ -229,3 +229,21 @@ def test_full_disk_stops_the_run_cleanly(tmp_path, monkeypatch):
     monkeypatch.setattr(store_mod.os, "replace", real)
     s = run_study(spec, Store.open(tmp_path / "d", spec), serial=True)
     assert (s.skipped, s.done) == (2, len(spec.cases) - 2)
+
+
+def test_cli_run_status_report(tmp_path, capsys):
+    import yaml
+
+    from skewwind_ros.cli.main import main
+
+    f = tmp_path / "s.yaml"
+    f.write_text(yaml.safe_dump(small(grid={"approach": ["3d", "2d"]})))
+    store = str(tmp_path / "s.store")
+    assert main(["study", "run", str(f), "--serial", "--store", store]) == 0
+    out = capsys.readouterr()
+    assert "12 done, 0 failed, 0 skipped" in out.out and "12/12 tasks" in out.err  # the progress line
+    assert main(["study", "status", str(f), "--store", store]) == 0
+    assert "12/12 tasks stored, 0 failed, 0 to do" in capsys.readouterr().out
+    assert main(["study", "report", str(f), "--store", store, "--png", str(tmp_path / "png")]) == 0
+    out = capsys.readouterr().out
+    assert "3D / 2D+1D ratio" in out and "figure:" in out
