@@ -23,7 +23,7 @@ import numpy as np
 
 from skewwind_ros.studies import Store, run_study, study_from_mapping
 from skewwind_ros.studies.engine import WORKER_ENV
-from skewwind_ros.studies.model import _modal
+from skewwind_ros.studies.model import _modal, run_task
 
 
 def _rss_mib() -> float:
@@ -54,6 +54,10 @@ def main(argv: list[str] | None = None) -> int:
     client = Client(cluster)
     t_start = time.perf_counter() - t0
     rss = client.run(_rss_mib)
+    warm = study_from_mapping({"study": {"n_modes": nm, "flutter": False}, "grid": {"direction_deg": [0.0]}})
+    client.gather([client.submit(run_task, warm.payload(), warm.cases[0], pure=False, workers=[w])
+                   for w in rss])
+    rss_busy = client.run(_rss_mib)
     n_noop = 400
     t0 = time.perf_counter()
     client.gather(client.map(_noop, range(n_noop), pure=False))
@@ -63,7 +67,8 @@ def main(argv: list[str] | None = None) -> int:
     cluster.close()
     t_stop = time.perf_counter() - t0
     print(f"LocalCluster(2 workers, 1 thread, separate processes): start {t_start:.2f} s, stop "
-          f"{t_stop:.2f} s, RSS per idle worker {np.mean(list(rss.values())):.0f} MiB")
+          f"{t_stop:.2f} s, RSS per idle worker {np.mean(list(rss.values())):.0f} MiB, after one case (modal "
+          f"model, bases, FD buffers) {np.mean(list(rss_busy.values())):.0f} MiB")
     print(f"scheduling overhead: {1e3 * t_over:.2f} ms per task ({n_noop} no-op tasks, 2 workers)")
 
     n_dir = max(1, min(72, n_cases // 4))
