@@ -42,12 +42,16 @@ NODES = [
     "composed",  # the four twin nodes in one process, one executor
 ]
 
-with open("requirements/runtime.txt") as f:
-    RUNTIME = [ln.strip() for ln in f if ln.strip() and not ln.startswith("#")]
-with open("requirements/ros-wheels.txt") as f:
-    ROS_WHEELS = [ln.strip() for ln in f if ln.strip() and not ln.startswith("#")]
-with open("requirements/test.txt") as f:
-    TEST = [ln.strip() for ln in f if ln.strip() and not ln.startswith("#")]
+
+def _requirements(path: str) -> list[str]:
+    """The requirement lines of ``path`` without comments (whole-line or inline: PEP 508 has none)."""
+    with open(path) as f:
+        return [r for r in (ln.split("#", 1)[0].strip() for ln in f) if r]
+
+
+RUNTIME = _requirements("requirements/runtime.txt")
+ROS_WHEELS = _requirements("requirements/ros-wheels.txt")
+TEST = _requirements("requirements/test.txt")
 
 setup(
     name=package_name,

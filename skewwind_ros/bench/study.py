@@ -19,6 +19,7 @@ from pathlib import Path
 import tempfile
 import time
 
+from dask.distributed import Client, LocalCluster
 import numpy as np
 
 from skewwind_ros.studies import Store, run_study, study_from_mapping
@@ -27,9 +28,9 @@ from skewwind_ros.studies.model import _modal, run_task
 
 
 def _rss_mib() -> float:
-    import psutil
-
-    return psutil.Process().memory_info().rss / 2**20
+    """Resident set size of this process [MiB] (Linux /proc; no extra dependency)."""
+    with open("/proc/self/statm", encoding="ascii") as f:
+        return int(f.read().split()[1]) * os.sysconf("SC_PAGE_SIZE") / 2**20
 
 
 def _noop(i):
@@ -45,7 +46,6 @@ def main(argv: list[str] | None = None) -> int:
     n_cases = a.cases or (8 if a.quick else 16)
     nm = a.n_modes or (10 if a.quick else 20)
     os.environ.update(WORKER_ENV)
-    from dask.distributed import Client, LocalCluster
 
     print(f"cores {os.cpu_count()}, load average {os.getloadavg()[0]:.1f} (other jobs share the machine)")
     t0 = time.perf_counter()

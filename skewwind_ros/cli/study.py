@@ -5,6 +5,9 @@ from __future__ import annotations
 from pathlib import Path
 
 from skewwind_ros.cli._args import Parser, number, positive_int
+from skewwind_ros.studies import Store, load_study, run_study, study_report
+from skewwind_ros.studies.engine import Progress
+from skewwind_ros.studies.plots import plot_study
 
 
 def _parser() -> Parser:
@@ -24,9 +27,6 @@ def _parser() -> Parser:
 
 def main(argv: list[str] | None = None) -> int:
     a = _parser().parse_args(argv)
-    from skewwind_ros.studies import Store, load_study, run_study, study_report
-    from skewwind_ros.studies.engine import Progress
-
     spec = load_study(a.study)
     root = Path(a.store) if a.store else Path(Path(a.study).stem + ".store")  # in the current folder
     if a.action == "run":
@@ -52,8 +52,6 @@ def main(argv: list[str] | None = None) -> int:
         return 0
     print(study_report(spec, store))
     if a.png:
-        from skewwind_ros.studies.plots import plot_study
-
         for p in plot_study(spec, store, a.png):
             print(f"figure: {p}")
     return 0

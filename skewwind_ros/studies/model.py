@@ -22,6 +22,19 @@ import traceback
 
 import numpy as np
 
+try:
+    from threadpoolctl import threadpool_limits
+except ImportError:  # optional: then OPENBLAS_NUM_THREADS=1 in the worker environment does it
+    threadpool_limits = None
+
+from skewwind_ros import theory
+from skewwind_ros.flutter.bridge import (
+    ModalData,
+    critical_speed_fast,
+    quasi_steady_2d,
+    quasi_steady_3d,
+    select_modes,
+)
 from skewwind_ros.structure import buffeting_response_fd, load_bridge, modal_aero_matrices, modal_model
 from skewwind_ros.structure.aeroelastic import wind_element_matrices
 from skewwind_ros.structure.grid import response_grid
@@ -110,14 +123,6 @@ def compute_case(payload: dict, case) -> dict:
 
 def compute_flutter(payload: dict, task) -> dict:
     """U_cr = min(flutter, divergence) [m/s] of one bridge, approach and direction (NaN: none below U_max)."""
-    from skewwind_ros import theory
-    from skewwind_ros.flutter.bridge import (
-        critical_speed_fast,
-        quasi_steady_2d,
-        quasi_steady_3d,
-        select_modes,
-    )
-
     st = payload["settings"]
     nm = int(st["n_modes"])
     mm = _modal(task.bridge, nm)
@@ -142,8 +147,6 @@ def compute_flutter(payload: dict, task) -> dict:
 
 @lru_cache(maxsize=4)
 def _modal_data(bridge: str, n_modes: int, sel):
-    from skewwind_ros.flutter.bridge import ModalData
-
     return ModalData.from_modal_model(_modal(bridge, n_modes), None if sel is None else np.asarray(sel))
 
 
@@ -152,10 +155,6 @@ def run_task(payload: dict, task) -> dict:
 
     Returns ``{"key", "ok", "result" (dict of arrays) or "error" (one line), "traceback", "seconds"}``.
     """
-    try:
-        from threadpoolctl import threadpool_limits
-    except ImportError:  # optional: then OPENBLAS_NUM_THREADS=1 in the worker environment does it
-        threadpool_limits = None
     t0 = time.perf_counter()
     try:
         if threadpool_limits is not None:

@@ -24,6 +24,7 @@ from __future__ import annotations
 
 from datetime import datetime, timezone
 import hashlib
+import io
 import json
 import os
 from pathlib import Path
@@ -125,8 +126,6 @@ class Store:
 
     def write(self, task, result: dict, seconds: float, seed: int | None = None) -> None:
         """Store one completed case (atomically); clears a failure record of the same key."""
-        import io
-
         params = task.params() if hasattr(task, "params") else {
             "bridge": task.bridge, "approach": task.approach, "direction_deg": task.direction_deg}
         meta = {"key": task.key, "params": params, "seed": seed, "config_hash": self.meta["config_hash"],
