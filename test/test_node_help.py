@@ -89,7 +89,7 @@ def test_help_states_type_unit_range_and_default():
 
 
 @pytest.mark.timeout(300)
-@pytest.mark.parametrize("node", [n for n in NODES if n not in OWN_PARSER])
+@pytest.mark.parametrize("node", NODES)  # the own-parser nodes too: they check before rclpy loads
 def test_bad_params_file_is_one_line_and_exit_2(node, tmp_path):
     bad = tmp_path / "bad.yaml"
     bad.write_text("a: [\n")

@@ -10,6 +10,7 @@ import os
 import sys
 
 from skewwind_ros.configkit import ArgumentParser, ConfigError
+from skewwind_ros.nodes.params_files import one_line
 
 __all__ = ["Parser", "number", "positive_float", "nonneg_float", "finite_float", "positive_int",
            "nonneg_int", "probability", "debug_enabled", "one_line", "exit_code", "report"]
@@ -52,13 +53,6 @@ probability = number(float, ge=0, le=1)
 def debug_enabled() -> bool:
     """``skewwind --debug`` (which sets it) or ``SKEWWIND_DEBUG=1``: show tracebacks."""
     return os.environ.get("SKEWWIND_DEBUG", "").strip().lower() not in ("", "0", "false", "no")
-
-
-def one_line(exc: BaseException) -> str:
-    """The exception's message on one line (an OSError as ``<file>: <reason>``)."""
-    if isinstance(exc, OSError) and exc.filename and exc.strerror:
-        return f"{exc.filename}: {exc.strerror}"
-    return " ".join(str(exc).split()) or type(exc).__name__
 
 
 def exit_code(exc: BaseException) -> int:

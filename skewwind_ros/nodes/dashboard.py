@@ -23,6 +23,7 @@ from skewwind_ros.dashboard.state import DashboardState
 from skewwind_ros.dashboard.topics import apply_message, message_class
 from skewwind_ros.dashboard.zenoh_io import RemoteState, ZenohSource, open_session
 from skewwind_ros.nodes.dds_profile import apply_loopback_profile
+from skewwind_ros.nodes.params_files import check_params_files, one_line
 
 
 def parse_args(argv: list[str]) -> tuple[DashboardConfig, list[str]]:
@@ -138,6 +139,11 @@ def main(argv: list[str] | None = None) -> int:
         cfg, ros_args = parse_args(argv)
     except ConfigError as exc:
         print(f"dashboard: configuration error: {exc}", file=sys.stderr)
+        return 2
+    try:  # a missing, unreadable or malformed --params-file: one line, not rcl's traceback
+        check_params_files(ros_args)
+    except (ConfigError, OSError) as exc:
+        print(f"dashboard: configuration error: {one_line(exc)}", file=sys.stderr)
         return 2
     state = DashboardState(window_s=cfg.window_s, max_alarms=cfg.max_alarms, stale_after_s=cfg.stale_after_s)
     try:

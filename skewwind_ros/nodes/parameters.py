@@ -14,7 +14,7 @@ node started by the supervisor or the launch file run with the same values.
 ``<node> --help`` prints the node's parameters (name, type, unit, range or choices, default, description)
 read from these declarations in the node's source (:func:`describe`; twin-node defaults from the parameter
 files) and exits without starting ROS; a ``--params-file`` that is missing, unreadable or not YAML is refused
-in one line before rcl reads it (:func:`check_params_files`).
+in one line before rcl reads it (:func:`skewwind_ros.nodes.params_files.check_params_files`).
 
 An override nobody declared (``-p modee:=live``, a misspelt key in a params file) is refused at start-up by
 :func:`refuse_unknown_overrides` with a did-you-mean (the node then exits 2: "refused its configuration").
@@ -27,7 +27,6 @@ from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass
 import functools
 import inspect
-import os
 import sys
 import textwrap
 from types import SimpleNamespace
@@ -450,22 +449,3 @@ def node_classes(factories: Sequence[Callable[..., Any]]) -> list[type]:
             if isinstance(obj, type) and issubclass(obj, Node) and obj not in out:
                 out.append(obj)
     return out
-
-
-def check_params_files(args: Sequence[str]) -> None:
-    """Refuse a ``--params-file`` that is missing, unreadable or not YAML before rcl reads it (rcl would end
-    in a traceback): FileNotFoundError / PermissionError / ConfigError, one line naming the file."""
-    args = list(args)
-    for i, a in enumerate(args):
-        if a != "--params-file":
-            continue
-        if i + 1 >= len(args) or args[i + 1].startswith("-"):
-            raise ConfigError("--params-file", why="needs a file name after it")
-        path = args[i + 1]
-        if not os.path.exists(path):
-            raise FileNotFoundError(2, "no such parameter file (--params-file)", path)
-        if os.path.isdir(path):
-            raise IsADirectoryError(21, "is a folder, not a parameter file (--params-file)", path)
-        with open(path, "rb"):  # PermissionError names the file
-            pass
-        load_yaml(path, what="params file")

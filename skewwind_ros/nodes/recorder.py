@@ -66,6 +66,7 @@ from skewwind_ros.contract import (
 from skewwind_ros.nodes import parameters, runtime
 from skewwind_ros.nodes.dds_profile import apply_loopback_profile
 from skewwind_ros.nodes.diagnostics import Health
+from skewwind_ros.nodes.params_files import check_params_files, one_line
 
 _DEFAULT_EXCLUDE = r"^/(rosout|parameter_events)$"
 #: the latched topics /tf_static is made of (argument names of tf_static.static_transforms)
@@ -386,9 +387,9 @@ def main(argv: list[str] | None = None) -> int:
         print(parameters.help_text("recorder", [Recorder], (__doc__ or "").strip().splitlines()[0]))
         return 0
     try:  # a missing, unreadable or malformed --params-file: one line, not rcl's traceback
-        parameters.check_params_files(args)
+        check_params_files(args)
     except (OSError, ValueError) as exc:
-        print(f"[recorder] configuration error: {runtime.one_line(exc)}", file=sys.stderr, flush=True)
+        print(f"[recorder] configuration error: {one_line(exc)}", file=sys.stderr, flush=True)
         return 2
     apply_loopback_profile()
     rclpy.init(args=args, signal_handler_options=rclpy.signals.SignalHandlerOptions.NO)

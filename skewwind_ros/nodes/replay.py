@@ -64,6 +64,7 @@ from skewwind_ros.contract import CLOCK_TOPIC, MOTION_TOPIC, sensor_topic
 from skewwind_ros.nodes import parameters, runtime
 from skewwind_ros.nodes.dds_profile import apply_loopback_profile
 from skewwind_ros.nodes.diagnostics import Health
+from skewwind_ros.nodes.params_files import check_params_files, one_line
 
 _NS = 1_000_000_000
 
@@ -463,9 +464,9 @@ def main(argv: list[str] | None = None) -> int:
         print(parameters.help_text("replay", [Replay], (__doc__ or "").strip().splitlines()[0]))
         return 0
     try:  # a missing, unreadable or malformed --params-file: one line, not rcl's traceback
-        parameters.check_params_files(args)
+        check_params_files(args)
     except (OSError, ValueError) as exc:
-        print(f"[replay] configuration error: {runtime.one_line(exc)}", file=sys.stderr, flush=True)
+        print(f"[replay] configuration error: {one_line(exc)}", file=sys.stderr, flush=True)
         return 2
     apply_loopback_profile()
     rclpy.init(args=args, signal_handler_options=rclpy.signals.SignalHandlerOptions.NO)

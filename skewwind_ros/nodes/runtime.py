@@ -28,6 +28,7 @@ from rclpy.node import Node
 
 from skewwind_ros.nodes import intra, parameters
 from skewwind_ros.nodes.dds_profile import apply_loopback_profile
+from skewwind_ros.nodes.params_files import check_params_files, one_line
 from skewwind_ros.nodes.supervisor import CONFIG_ERROR, READY_LINE
 
 
@@ -116,13 +117,6 @@ def node_help(prog: str, factories: Sequence[Callable[[StopFlag], Node]]) -> str
     return parameters.help_text(os.path.basename(prog).removesuffix(".py"), classes, summary)
 
 
-def one_line(exc: BaseException) -> str:
-    """An exception as one line (an OSError as ``<file>: <reason>``)."""
-    if isinstance(exc, OSError) and exc.filename and exc.strerror:
-        return f"{exc.filename}: {exc.strerror}"
-    return " ".join(str(exc).split()) or type(exc).__name__
-
-
 def run_nodes(factories: Sequence[Callable[[StopFlag], Node]], argv: list[str] | None = None,
               intra_topics: Sequence[str] = ()) -> int:
     """Init rclpy with ``argv`` (``--ros-args --params-file F`` ...), build the nodes, spin, shut down.
@@ -137,7 +131,7 @@ def run_nodes(factories: Sequence[Callable[[StopFlag], Node]], argv: list[str] |
         print(node_help(args[0], factories))
         return 0
     try:  # a missing, unreadable or malformed --params-file: one line, not rcl's traceback
-        parameters.check_params_files(args)
+        check_params_files(args)
     except (OSError, ValueError) as exc:
         print(f"[skewwind] configuration error: {one_line(exc)}", file=sys.stderr, flush=True)
         return CONFIG_ERROR

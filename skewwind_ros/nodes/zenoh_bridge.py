@@ -28,6 +28,7 @@ from skewwind_ros.dashboard.config import BridgeConfig, ConfigError, load_yaml, 
 from skewwind_ros.dashboard.state import DashboardState
 from skewwind_ros.dashboard.topics import TopicSpec, apply_message, message_class, select
 from skewwind_ros.nodes.dds_profile import apply_loopback_profile
+from skewwind_ros.nodes.params_files import check_params_files, one_line
 
 
 def parse_args(argv: list[str]) -> tuple[BridgeConfig, list[str]]:
@@ -173,6 +174,11 @@ def main(argv: list[str] | None = None) -> int:
         cfg, ros_args = parse_args(argv)
     except ConfigError as exc:
         print(f"zenoh_bridge: configuration error: {exc}", file=sys.stderr)
+        return 2
+    try:  # a missing, unreadable or malformed --params-file: one line, not rcl's traceback
+        check_params_files(ros_args)
+    except (ConfigError, OSError) as exc:
+        print(f"zenoh_bridge: configuration error: {one_line(exc)}", file=sys.stderr)
         return 2
 
     # lazy: rclpy and zenoh load only after the configuration was read (a config error is reported first)
