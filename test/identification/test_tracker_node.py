@@ -206,6 +206,7 @@ def test_bytes_the_reader_refuses_are_deserialized_in_their_place():
     from rclpy.serialization import serialize_message
 
     from skewwind_ros import msgs
+    from skewwind_ros.contract import sensor_topic
     from skewwind_ros.nodes.modal_tracker import ModalTrackerNode
     from skewwind_ros.nodes.stamps import StampGuard
 
@@ -217,7 +218,7 @@ def test_bytes_the_reader_refuses_are_deserialized_in_their_place():
              b"\x00\x01\x00\x00\x07"]
     health = _Health()
     node = SimpleNamespace(_raw=[list(datas)], _objs=[[]], deserialized=0, health=health,
-                           _stamp_guards=[StampGuard("/skewwind/accelerometer/T1")])
+                           _stamp_guards=[StampGuard(sensor_topic("accelerometer", "T1"))])
     t, a, _c = ModalTrackerNode._take(node, 0)
     assert t.tolist() == [1_000_000_000, 2_500_000_000, 3_000_000_000]
     assert a[:, 2].tolist() == [1.0, 2.0, 3.0]
