@@ -40,6 +40,7 @@ __all__ = [
     "TF_STATIC_TOPIC",
     "ESTIMATED_SENSORS_TOPIC", "ESTIMATED_NODES_TOPIC",
     "FLUTTER_MEASURED_TOPIC",
+    "FLUTTER_TREND_TOPIC",
     "FLUTTER_MARGIN_TOPIC", "FLUTTER_U_CR_TOPIC", "FLUTTER_U_MEAN_TOPIC", "FLUTTER_NUMBER_TOPICS",
 ]
 
@@ -98,6 +99,8 @@ ESTIMATED_SENSORS_TOPIC = NAMESPACE + "estimated/sensors"
 ESTIMATED_NODES_TOPIC = NAMESPACE + "estimated/nodes"
 #: The measured flutter margin (OMA damping trend extrapolated), beside the predicted one (Float64MultiArray).
 FLUTTER_MEASURED_TOPIC = NAMESPACE + "flutter/measured"
+#: The measured margin's damping trend: windows, fit and extrapolated U_cr with its interval (JSON, latched).
+FLUTTER_TREND_TOPIC = NAMESPACE + "flutter/measured_trend"
 #: Per-node health (the ROS convention's name).
 DIAGNOSTICS_TOPIC = "/diagnostics"
 #: Simulation clock (lockstep and replay; the ROS convention's name).
@@ -176,6 +179,7 @@ TOPICS: tuple[Topic, ...] = (
     Topic(ESTIMATED_SENSORS_TOPIC, _CLOUD, "stream"),
     Topic(ESTIMATED_NODES_TOPIC, _CLOUD, "stream"),
     Topic(FLUTTER_MEASURED_TOPIC, "std_msgs/msg/Float64MultiArray", "stream"),
+    Topic(FLUTTER_TREND_TOPIC, _STRING, "latched"),
     Topic(DIAGNOSTICS_TOPIC, _DIAG, "reliable"),
     Topic(CLOCK_TOPIC, "rosgraph_msgs/msg/Clock", "stream"),
     Topic(WIND_TOPIC, _CLOUD, "stream"),

@@ -15,6 +15,9 @@ tracker's ``/skewwind/modal/modes`` (one JSON document per OMA window) and publi
 * ``/skewwind/flutter/measured`` (std_msgs/Float64MultiArray, values ``twin.flutter_stage.MEASURED_FIELDS``):
   the measured U_cr with its interval beside the predicted one (``twin.MeasuredStage``), only when there is an
   estimate; the numbers also join the flutter status (``measured_*`` values);
+* ``/skewwind/flutter/measured_trend`` (latched std_msgs/String JSON, after every window): the trend behind
+  it, ``MeasuredMargin.to_dict()`` (windows' U, indicator and its std, fit, U_cr and interval) with
+  ``U_cr_predicted_mps`` and ``direction_from_deg`` (null when unknown; never NaN);
 * the ``measured`` item on ``/diagnostics``: OK while they agree or while there is no estimate yet (its reason
   in the message), WARN while measured and predicted disagree beyond their uncertainty (clears by itself:
   the history slides). A window document that cannot be used is dropped and named (item ``modal``).
@@ -46,6 +49,7 @@ from skewwind_ros.contract import (
     FLUTTER_POLAR_TOPIC,
     FLUTTER_STATUS_NAME,
     FLUTTER_STATUS_TOPIC,
+    FLUTTER_TREND_TOPIC,
     MODAL_MODES_TOPIC,
     WIND_TOPIC,
 )
@@ -177,6 +181,7 @@ class FlutterMonitorNode(TwinNode):
                                       level=p["measured_level"], rel_tolerance=p["measured_rel_tolerance"])
         self.stage.measured = self.measured
         self.pub_measured = self.create_publisher(Float64MultiArray, FLUTTER_MEASURED_TOPIC, s)
+        self.pub_trend = self.create_publisher(String, FLUTTER_TREND_TOPIC, qos.LATCHED)
         self.sub_modes = self.stream_subscription(String, MODAL_MODES_TOPIC, self._on_modes, s, item="modal")
         self.health.ok("measured", f"waiting for OMA windows (model modes {modes})")
 
@@ -192,6 +197,11 @@ class FlutterMonitorNode(TwinNode):
             self.health.ok("modal", "receiving OMA windows")
         vals = {k: rep[k] for k in MEASURED_FIELDS if k in rep}
         vals["windows"] = rep["windows"]
+        d = self.measured.last_direction
+        U_pred = self.measured.predicted(d) if math.isfinite(d) else math.inf
+        self.pub_trend.publish(msgs.json_string(_finite_or_none(
+            {**self.measured.last.to_dict(), "U_cr_predicted_mps": U_pred,
+             "direction_from_deg": math.degrees(d) % 360 if math.isfinite(d) else None})))
         if rep["usable"]:
             data = [float(rep[k]) for k in MEASURED_FIELDS]
             if all(math.isfinite(x) for x in data):
@@ -208,6 +218,17 @@ class FlutterMonitorNode(TwinNode):
     def close(self) -> None:
         """Stop the background solver (called by the runtime before the node is destroyed)."""
         self.stage.close()
+
+
+def _finite_or_none(x):
+    """``x`` with every non-finite float (NaN, inf: unknown or unbounded) replaced by None, for JSON."""
+    if isinstance(x, dict):
+        return {k: _finite_or_none(v) for k, v in x.items()}
+    if isinstance(x, (list, tuple)):
+        return [_finite_or_none(v) for v in x]
+    if isinstance(x, float) and not math.isfinite(x):
+        return None
+    return x
 
 
 #: (name, description, declare options) of the measured-margin parameters (defaults:

@@ -4,6 +4,7 @@ by itself once newer windows agree (every process cleaned up by the helpers, eve
 
 from __future__ import annotations
 
+import json
 import math
 from pathlib import Path
 import sys
@@ -31,7 +32,12 @@ def test_flutter_monitor_publishes_the_measured_margin_and_its_disagreement(ros_
     from std_msgs.msg import Float64MultiArray
 
     from skewwind_ros import msgs
-    from skewwind_ros.contract import DIAGNOSTICS_TOPIC, FLUTTER_MEASURED_TOPIC, MODAL_MODES_TOPIC
+    from skewwind_ros.contract import (
+        DIAGNOSTICS_TOPIC,
+        FLUTTER_MEASURED_TOPIC,
+        FLUTTER_TREND_TOPIC,
+        MODAL_MODES_TOPIC,
+    )
     from skewwind_ros.msgs import DiagnosticArray, String, qos
     from skewwind_ros.twin import FlutterStage, build_layout
     from skewwind_ros.twin.config import load_twin_config
@@ -52,6 +58,8 @@ def test_flutter_monitor_publishes_the_measured_margin_and_its_disagreement(ros_
         meas, diags = [], []
         node.create_subscription(Float64MultiArray, FLUTTER_MEASURED_TOPIC, meas.append, qos.LOCKSTEP)
         node.create_subscription(DiagnosticArray, DIAGNOSTICS_TOPIC, diags.append, qos.RELIABLE)
+        trend = []
+        node.create_subscription(String, FLUTTER_TREND_TOPIC, trend.append, qos.LATCHED)
         pub = node.create_publisher(String, MODAL_MODES_TOPIC, qos.LOCKSTEP)
         assert spin_until(ex, lambda: pub.get_subscription_count() >= 1, 150.0), log.getvalue()[-3000:]
 
@@ -82,7 +90,20 @@ def test_flutter_monitor_publishes_the_measured_margin_and_its_disagreement(ros_
                                 and "agree" in s.message and "disagree" not in s.message
                                 for d in diags[-5:] for s in d.status), 120.0)
         assert ok, f"{len(meas)} measured\n{log.getvalue()[-3000:]}"
+        assert spin_until(ex, lambda: trend and json.loads(trend[-1].data)["windows"] == 10
+                          and json.loads(trend[-1].data)["U_cr_mps"] is not None
+                          and abs(json.loads(trend[-1].data)["U_cr_mps"] / Up - 1) < 1e-3, 60.0)
         assert sup.procs["flutter_monitor"].popen.poll() is None
+
+    def strict(text):  # the trend document: JSON without NaN/Infinity
+        return json.loads(text, parse_constant=lambda c: pytest.fail(f"{c} in the trend document"))
+
+    docs = [strict(m.data) for m in trend]
+    tr = docs[-1]
+    assert len(tr["U_mps"]) == len(tr["y"]) == len(tr["y_std"]) == 10 and tr["usable"]
+    assert tr["U_cr_predicted_mps"] == pytest.approx(Up, rel=1e-9)
+    assert tr["direction_from_deg"] == pytest.approx(d_from)
+    assert tr["U_lo_mps"] <= tr["U_cr_mps"] and (tr["U_hi_mps"] is None or tr["U_hi_mps"] >= tr["U_cr_mps"])
     last = dict(zip(MEASURED_FIELDS, meas[-1].data))
     assert last["U_cr_mps"] == pytest.approx(Up, rel=1e-3) and last["windows"] == 10
     assert all(np.all(np.isfinite(m.data)) for m in meas)
