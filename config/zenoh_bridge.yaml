@@ -13,6 +13,8 @@ zenoh_bridge:
     - /skewwind/predicted/gnss/*
     - /skewwind/flutter/status
     - /skewwind/flutter/polar
+    - /skewwind/estimated/sensors         # state_estimator: estimate and std at its virtual sensors
+    - /skewwind/flutter/measured_trend    # flutter_monitor: measured damping trend (JSON)
     - /diagnostics
   summaries: true          # JSON summaries under skewwind/<bridge_id>/summary/...
   summary_period_s: 1.0    # decimation of the summaries [s] (only changed summaries are re-sent)

@@ -18,7 +18,11 @@
      "table_block": 5,                    # also publish the batched tables, 5 rows per message
      "per_sample": true,                  # false: only the tables (the twin's default)
      "sensor_yaw_deg": 0.0,               # sensor axes rotated about z in the bridge frame
-     "health": [{"after_s": 1, "name": "skewwind/structure/step", "level": 2, "message": "slow"}]}
+     "health": [{"after_s": 1, "name": "skewwind/structure/step", "level": 2, "message": "slow"}],
+     "estimated": {"S1": 0.012},          # state_estimator table: accel +-amp on each sensor axis (as the
+     "estimated_std": 0.004,              # predicted one) with this std, every 5 samples, items = the
+                                          # response sensors in description order (its default layout)
+     "trend": {...}}                      # a measured-trend document (latched, once; docs/topics.md)
 
 A flutter step or health item with ``"after_file": PATH`` starts only once that file exists too (a test moves
 the publisher on when it has seen the previous step, not after a wall-clock time).
@@ -52,9 +56,11 @@ from skewwind_ros.contract import (
     BATCH_TOPIC,
     DESCRIPTION_TOPIC,
     DIAGNOSTICS_TOPIC,
+    ESTIMATED_SENSORS_TOPIC,
     FLUTTER_POLAR_TOPIC,
     FLUTTER_STATUS_NAME,
     FLUTTER_STATUS_TOPIC,
+    FLUTTER_TREND_TOPIC,
     SENSORS_TOPIC,
     sensor_topic,
 )
@@ -118,6 +124,12 @@ class _Script:
             self.tpub_w = node.create_publisher(PointCloud2, BATCH_TOPIC, qos.RELIABLE)
             self.tpub_s = node.create_publisher(PointCloud2, SENSORS_TOPIC, qos.RELIABLE)
         self.gnss_ids = set(spec.get("gnss", {}))
+        self.est_rows: list = []
+        self.est_pub = node.create_publisher(PointCloud2, ESTIMATED_SENSORS_TOPIC, qos.RELIABLE) \
+            if "estimated" in spec else None
+        if "trend" in spec:
+            self.trend_pub = node.create_publisher(String, FLUTTER_TREND_TOPIC, qos.LATCHED)
+            self.trend_pub.publish(sm.json_string(spec["trend"]))
         if "polar" in spec:
             p = spec["polar"]
             beta = np.linspace(-np.pi, np.pi, int(p.get("n", 36)), endpoint=False)
@@ -148,6 +160,8 @@ class _Script:
         w_row = self._wind_sample(k, sign, t_ns)
         if self.block:
             self._table_row(w_row, sign, t_ns)
+        if self.est_pub is not None:
+            self._estimated_row(sign, t_ns)
         if not self.per_sample:
             return
         sm, spec = self.sm, self.spec
@@ -209,6 +223,22 @@ class _Script:
             fields = sm.TABLES[SENSORS_TOPIC].fields
             self.tpub_s.publish(sm.table_to_cloud(np.asarray(rows["sensors"]), fields, t0, "bridge"))
         rows.update(wind=[], sensors=[], t0=[])
+
+    def _estimated_row(self, sign: float, t_ns: int) -> None:
+        """One row of the estimated-sensors table (accelerometers +-amp on each axis, in Gs; std
+        ``estimated_std``); published every 5 rows."""
+        amp = self.spec["estimated"]
+        sd = float(self.spec.get("estimated_std", 0.004))
+        row = []
+        for sid in self.resp_ids:
+            a_gs = np.asarray(self.T_GsS) @ (sign * float(amp.get(sid, 0.0)) * np.ones(3))
+            row.append(np.concatenate([a_gs, np.zeros(3), sd * np.ones(6)]))
+        self.est_rows.append((t_ns, row))
+        if len(self.est_rows) == 5:
+            table = np.asarray([r for _t, r in self.est_rows])
+            self.est_pub.publish(self.sm.table_to_cloud(table, self.sm.TABLES[ESTIMATED_SENSORS_TOPIC].fields,
+                                                        self.est_rows[0][0], "bridge"))
+            self.est_rows = []
 
     def _due(self, item: dict, el: float) -> bool:
         f = item.get("after_file")

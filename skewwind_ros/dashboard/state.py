@@ -34,7 +34,13 @@ from typing import Any
 
 import numpy as np
 
-from skewwind_ros.contract import BATCH_TOPIC, FLUTTER_STATUS_NAME, SENSORS_TOPIC
+from skewwind_ros.contract import (
+    BATCH_TOPIC,
+    ESTIMATED_SENSORS_TOPIC,
+    FLUTTER_STATUS_NAME,
+    FLUTTER_TREND_TOPIC,
+    SENSORS_TOPIC,
+)
 from skewwind_ros.dashboard.description import check_id, finite_vec3, parse_description
 from skewwind_ros.dashboard.history import Series
 from skewwind_ros.dashboard.stats import (
@@ -63,6 +69,10 @@ MAX_HISTORY_SPAN_S = 7 * 86400.0
 MAX_PENDING_TABLES = 256
 #: Largest polar accepted [directions].
 MAX_POLAR_POINTS = 3600
+#: Most OMA windows accepted in one measured-trend document.
+MAX_TREND_WINDOWS = 10000
+#: Points of the fit curve the snapshot gives for the trend chart.
+TREND_CURVE_POINTS = 101
 
 
 def direction_from_deg_of_beta_G(beta_G: np.ndarray | float, gs_azimuth_deg: float) -> np.ndarray:
@@ -98,13 +108,18 @@ class DashboardState:
         Monotonic clock [s] (injectable for tests).
     history : bool
         Keep the bounded time histories of the charts (:meth:`history`; :mod:`.history`).
+    estimated_sensors : sequence of str, optional
+        Ids of the items (columns) of ``/skewwind/estimated/sensors``, in order: the state_estimator's
+        ``virtual_sensors``. Default: the description's accelerometers and GNSS sensors in its order (the
+        estimator's default, its virtual sensors at the measured ones).
     """
 
     STREAM_KINDS = ("accelerometer", "gnss")
     SOURCES = ("predicted", "measured")
 
     def __init__(self, window_s: float = 600.0, max_alarms: int = 20, max_streams: int = 256,
-                 stale_after_s: float = 5.0, clock=time.monotonic, history: bool = True):
+                 stale_after_s: float = 5.0, clock=time.monotonic, history: bool = True,
+                 estimated_sensors: Sequence[str] | None = None):
         if not (window_s > 0 and math.isfinite(window_s)):
             raise ValueError(f"window_s must be positive and finite, got {window_s}")
         if max_alarms < 1 or max_streams < 1 or not stale_after_s > 0:
@@ -135,6 +150,9 @@ class DashboardState:
         self._pending: list[tuple[str, float, np.ndarray]] = []
         self._keep_history = bool(history)
         self._hist: dict[str, Series] = {}
+        self._estimated_ids = None if estimated_sensors is None else [check_id(str(x), "estimated sensor id")
+                                                                      for x in estimated_sensors]
+        self._trend: dict[str, Any] | None = None
 
     # ------------------------------------------------------------------ inputs
     def _touch(self, key: str, t: float) -> None:
@@ -252,6 +270,119 @@ class DashboardState:
             elif kind == "gnss":
                 for i in range(a.shape[0]):
                     self.add_response("gnss", "predicted", sid, t0 + i * dt, a[i, k, 3:], origin="table")
+
+    def add_estimated_table(self, t0: float, table: np.ndarray) -> None:
+        """``/skewwind/estimated/sensors`` rows: (T, N, 12) estimate ``ax, ay, az`` [m/s^2], ``dx, dy, dz``
+        [m] in Gs, then their standard deviations; first row at ``t0`` [s], rows ``dt_s`` apart.
+
+        Items are ``estimated_sensors`` (default: the description's accelerometers and GNSS sensors). Each is
+        kept as a 6-channel chart history (the estimate and its std) beside the measured topic of the same
+        id: an accelerometer's acceleration in its own axes (``a_S = T_GsS^T a_Gs``; std ``sqrt((T_GsS^T)^2
+        s_Gs^2)``, exact for axis-aligned sensors, else neglecting the correlation between the Gs axes), a
+        GNSS sensor's dynamic displacement in ``bridge``. Items of no known kind are skipped.
+        """
+        if self._hold(ESTIMATED_SENSORS_TOPIC, t0, table):
+            return
+        a = np.asarray(table, float)
+        dt, d, by_id = self._table_layout(ESTIMATED_SENSORS_TOPIC)
+        order = self._estimated_ids if self._estimated_ids is not None else \
+            [x["id"] for x in self._description["sensors"] if x["kind"] in self.STREAM_KINDS]
+        if a.ndim != 3 or a.shape[1] != len(order) or a.shape[2] != 12:
+            raise ValueError(f"{ESTIMATED_SENSORS_TOPIC} has shape {a.shape}; expected (rows, {len(order)} "
+                             f"estimated sensors {order[:8]}, 12 fields)")
+        if not np.isfinite(a).all():
+            raise ValueError(f"{ESTIMATED_SENSORS_TOPIC} has a non-finite value")
+        if (a[..., 6:] < 0).any():
+            raise ValueError(f"{ESTIMATED_SENSORS_TOPIC} has a negative standard deviation")
+        t0 = _finite_time(t0, ESTIMATED_SENSORS_TOPIC)
+        for k, sid in enumerate(order):
+            info = by_id.get(sid, {})
+            kind = info.get("kind")
+            if kind == "accelerometer":
+                T = info.get("T_GsS")
+                est, sd = a[:, k, 0:3], a[:, k, 6:9]
+                if T is not None:
+                    est, sd = est @ T, np.sqrt(sd ** 2 @ T ** 2)
+            elif kind == "gnss":
+                est, sd = a[:, k, 3:6], a[:, k, 9:12]
+            else:
+                continue
+            rows = np.concatenate([est, sd], axis=1).tolist()
+            with self._lock:
+                for i, row in enumerate(rows):
+                    self._hist_add(f"{kind}/{sid}/estimated", t0 + i * dt, tuple(row))
+                self._touch(f"estimated/{kind}/{sid}", t0 + (len(rows) - 1) * dt)
+
+    def set_flutter_trend(self, text: str | bytes) -> None:
+        """The measured-margin trend document (``/skewwind/flutter/measured_trend``, JSON; docs/topics.md).
+
+        Keeps the windows' mean speed ``U_mps`` [m/s], indicator ``y`` and its std ``y_std``, the fit
+        (``coef`` in increasing powers of ``variable``, ``U`` or ``U2``, sampled into a curve for the chart),
+        the extrapolated ``U_cr_mps`` with ``U_lo_mps``/``U_hi_mps`` (null: unknown / unbounded) and the
+        predicted ``U_cr_predicted_mps``. NaN anywhere, unequal or overlong lists, a malformed fit: refused.
+        """
+        if isinstance(text, bytes):
+            text = text.decode("utf-8")
+
+        def no_constant(c: str):
+            raise ValueError(f"{FLUTTER_TREND_TOPIC}: {c} is not allowed (null marks unknown)")
+
+        import json  # noqa: PLC0415 - only the trend document needs it
+        try:
+            doc = json.loads(text, parse_constant=no_constant)
+        except json.JSONDecodeError as exc:
+            raise ValueError(f"{FLUTTER_TREND_TOPIC} is not JSON: {exc}") from exc
+        if not isinstance(doc, dict):
+            raise ValueError(f"{FLUTTER_TREND_TOPIC} must be a JSON object")
+
+        def nums(key: str) -> list[float]:
+            v = doc.get(key, [])
+            if not isinstance(v, list) or len(v) > MAX_TREND_WINDOWS:
+                raise ValueError(f"{FLUTTER_TREND_TOPIC} {key} must be a list of at most {MAX_TREND_WINDOWS}")
+            for i, x in enumerate(v):
+                if isinstance(x, bool) or not isinstance(x, (int, float)) or not math.isfinite(x):
+                    raise ValueError(f"{FLUTTER_TREND_TOPIC} {key}[{i}] = {x!r} is not a finite number")
+            return [float(x) for x in v]
+
+        def opt(key: str, positive: bool = True) -> float | None:
+            x = doc.get(key)
+            if x is None:
+                return None
+            if isinstance(x, bool) or not isinstance(x, (int, float)) or not math.isfinite(x) \
+                    or (positive and x <= 0):
+                raise ValueError(f"{FLUTTER_TREND_TOPIC} {key} = {x!r} is not a "
+                                 f"{'positive ' if positive else ''}finite number or null")
+            return float(x)
+
+        U, y, y_std, coef = nums("U_mps"), nums("y"), nums("y_std"), nums("coef")
+        if not len(U) == len(y) == len(y_std):
+            raise ValueError(f"{FLUTTER_TREND_TOPIC} U_mps, y, y_std have lengths {len(U)}, {len(y)}, "
+                             f"{len(y_std)} (must be equal)")
+        if any(s < 0 for s in y_std):
+            raise ValueError(f"{FLUTTER_TREND_TOPIC} y_std has a negative value")
+        variable = doc.get("variable", "U")
+        if variable not in ("U", "U2") or len(coef) > 4:
+            raise ValueError(f"{FLUTTER_TREND_TOPIC} fit: variable {variable!r} (U or U2) with at most 4 "
+                             f"coefficients, got {len(coef)}")
+        out = {"usable": bool(doc.get("usable", False)), "reason": str(doc.get("reason", ""))[:300],
+               "indicator": str(doc.get("indicator", ""))[:64], "variable": variable,
+               "U_mps": U, "y": y, "y_std": y_std, "coef": coef,
+               **{k: opt(k) for k in ("U_cr_mps", "U_lo_mps", "U_hi_mps", "U_data_max_mps",
+                                      "U_cr_predicted_mps")},
+               "direction_from_deg": opt("direction_from_deg", positive=False),
+               "level": opt("level"), "windows": len(U)}
+        ends = [x for x in (max(U, default=None), out["U_cr_mps"], out["U_hi_mps"], out["U_cr_predicted_mps"])
+                if x is not None]
+        out["fit_U_mps"], out["fit_y"] = [], []
+        if coef and ends:
+            u = np.linspace(0.0, 1.1 * max(ends), TREND_CURVE_POINTS)
+            x = u if variable == "U" else u * u
+            out["fit_U_mps"] = u.tolist()
+            out["fit_y"] = np.polynomial.polynomial.polyval(x, coef).tolist()
+        with self._lock:
+            self._trend = out
+            self.version += 1
+            self._rx["flutter/trend"] = self._clock()
 
     def add_response(self, kind: str, source: str, sensor_id: str, t: float, xyz: Sequence[float],
                      origin: str = "topic") -> None:
@@ -392,7 +523,8 @@ class DashboardState:
             pending, self._pending = self._pending, []
         for topic, t0, table in pending:  # blocks that came before the description
             try:
-                (self.add_wind_table if topic == BATCH_TOPIC else self.add_sensor_table)(t0, table)
+                {BATCH_TOPIC: self.add_wind_table, SENSORS_TOPIC: self.add_sensor_table,
+                 ESTIMATED_SENSORS_TOPIC: self.add_estimated_table}[topic](t0, table)
             except ValueError as exc:
                 self.reject(topic, str(exc))
 
@@ -483,12 +615,15 @@ class DashboardState:
                     wind[key[5:]] = _wind_history(h.query(t0, t1, points))
             sensors = sorted({k.rsplit("/", 1)[0] for k in self._hist
                               if k.split("/", 1)[0] in self.STREAM_KINDS})
+            estimated = sorted(k.rsplit("/", 1)[0] for k in self._hist if k.endswith("/estimated"))
             resp = None
             if sensor is not None:
                 resp = {"sensor": sensor, "unit": "m" if sensor.startswith("gnss/") else "m/s^2"}
                 for source in self.SOURCES:
                     h = self._hist.get(f"{sensor}/{source}")
                     resp[source] = None if h is None else h.query(t0, t1, points)
+                h = self._hist.get(f"{sensor}/estimated")
+                resp["estimated"] = None if h is None else _estimate_history(h.query(t0, t1, points))
             fl = self._hist.get("flutter")
             flutter = None
             if fl is not None:
@@ -497,7 +632,7 @@ class DashboardState:
                            **{name: {"mean": q["mean"][c], "min": q["min"][c], "max": q["max"][c]}
                               for c, name in enumerate(HISTORY_FLUTTER)}}
             return {"t0": t0, "t1": t1, "span_s": span_s, "latest_stamp": self._latest_stamp, "wind": wind,
-                    "sensors": sensors, "response": resp, "flutter": flutter}
+                    "sensors": sensors, "estimated_sensors": estimated, "response": resp, "flutter": flutter}
 
     def snapshot(self) -> dict[str, Any]:
         """JSON-ready dict of everything the page shows (floats: see :func:`jsonable`)."""
@@ -539,6 +674,7 @@ class DashboardState:
                 "response": resp,
                 "flutter": flutter,
                 "polar": self._polar_out(direction),
+                "flutter_trend": self._trend,
                 "health": dict(sorted(self._health.items())),
                 "alarms": list(self._alarms),
                 "liveliness": dict(sorted(self._liveliness.items())),
@@ -557,6 +693,13 @@ def _wind_history(q: dict[str, Any]) -> dict[str, Any]:
     return {"t": q["t"], "resolution_s": q["resolution_s"], "n": q["n"],
             "speed_mps": {"mean": q["mean"][0], "min": q["min"][0], "max": q["max"][0]},
             "direction_from_deg": d}
+
+
+def _estimate_history(q: dict[str, Any]) -> dict[str, Any]:
+    """An estimate's history query (channels: 3 axes, then their stds) as ``mean``/``min``/``max`` of the
+    estimate per axis and ``std`` (each bin's mean std) per axis."""
+    return {"t": q["t"], "resolution_s": q["resolution_s"], "n": q["n"], "mean": q["mean"][:3],
+            "min": q["min"][:3], "max": q["max"][:3], "std": q["mean"][3:]}
 
 
 def polar_at(directions_deg: np.ndarray, U_cr: np.ndarray, direction_deg: float) -> float:

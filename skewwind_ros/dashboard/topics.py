@@ -19,13 +19,16 @@ from skewwind_ros.contract import (
     BATCH_TOPIC,
     DESCRIPTION_TOPIC,
     DIAGNOSTICS_TOPIC,
+    ESTIMATED_SENSORS_TOPIC,
     FLUTTER_POLAR_TOPIC,
     FLUTTER_STATUS_NAME,
     FLUTTER_STATUS_TOPIC,
+    FLUTTER_TREND_TOPIC,
     GNSS_TOPIC,
     PREDICTED_ACCELEROMETER_TOPIC,
     PREDICTED_GNSS_TOPIC,
     SENSORS_TOPIC,
+    TABLES,
     topic_spec,
 )
 from skewwind_ros.dashboard.state import DashboardState
@@ -44,7 +47,8 @@ class TopicSpec:
     type_name : str
         ROS type, ``pkg/msg/Name``.
     role : str
-        What it feeds: description, wind, accelerometer, gnss, flutter, polar, health.
+        What it feeds: description, wind, accelerometer, gnss, flutter, polar, health, wind_table,
+        sensor_table, estimated_table, flutter_trend.
     source : str
         ``predicted`` or ``measured`` for response topics, else ``""``.
     latched : bool
@@ -75,6 +79,7 @@ CONTRACT: tuple[TopicSpec, ...] = (
     # /skewwind/anemometer/batch is never taken for an anemometer called "batch"
     _feeds(BATCH_TOPIC, "wind_table"),
     _feeds(SENSORS_TOPIC, "sensor_table", "predicted"),
+    _feeds(ESTIMATED_SENSORS_TOPIC, "estimated_table", "estimated"),
     _feeds(ANEMOMETER_TOPIC, "wind"),
     _feeds(ACCELEROMETER_TOPIC, "accelerometer", "measured"),
     _feeds(PREDICTED_ACCELEROMETER_TOPIC, "accelerometer", "predicted"),
@@ -82,6 +87,7 @@ CONTRACT: tuple[TopicSpec, ...] = (
     _feeds(PREDICTED_GNSS_TOPIC, "gnss", "predicted"),
     _feeds(FLUTTER_STATUS_TOPIC, "flutter"),
     _feeds(FLUTTER_POLAR_TOPIC, "polar"),
+    _feeds(FLUTTER_TREND_TOPIC, "flutter_trend"),
     _feeds(DIAGNOSTICS_TOPIC, "health"),
 )
 
@@ -146,6 +152,9 @@ def apply_message(state: DashboardState, spec: TopicSpec, sensor_id: str, msg: A
     if role == "description":
         state.set_description(msg.data)
         return
+    if role == "flutter_trend":  # a String: no header
+        state.set_flutter_trend(msg.data)
+        return
     t = sm.ns_from_stamp(msg.header.stamp) * 1e-9
     if role == "wind":
         state.add_wind(sensor_id, t, sm.vector3_from_msg(msg))
@@ -166,6 +175,9 @@ def apply_message(state: DashboardState, spec: TopicSpec, sensor_id: str, msg: A
     elif role == "sensor_table":
         state.add_sensor_table(t, sm.cloud_to_table(msg, fields=sm.TABLES[spec.pattern].fields,
                                                     frame_id="bridge"))
+    elif role == "estimated_table":
+        state.add_estimated_table(t, sm.cloud_to_table(msg, fields=TABLES[spec.pattern].fields,
+                                                       frame_id="bridge"))
     elif role == "polar":
         p = sm.polar_from_cloud(msg)
         state.set_polar(t, p["beta_G"], p["U_cr_3d"], p["U_cr_2d"])

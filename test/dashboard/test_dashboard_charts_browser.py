@@ -76,3 +76,44 @@ def test_history_charts_draw_the_feed_and_zoom(procs, browser):
     assert "zoomed" in browser.execute_script("return document.getElementById('hist-info').textContent")
     ARTIFACTS.mkdir(exist_ok=True)
     assert browser.save_screenshot(str(ARTIFACTS / "dashboard_charts.png"))
+
+
+PURPLE, BLACK = (0x6A, 0x1B, 0x9A), (0x22, 0x22, 0x22)
+TREND = {"usable": True, "reason": "", "indicator": "damping", "variable": "U", "degree": 1, "level": 0.95,
+         "U_cr_mps": 50.0, "U_lo_mps": 44.0, "U_hi_mps": 58.0, "windows": 4, "U_data_max_mps": 30.0,
+         "birge": 1.0, "U_mps": [12.0, 18.0, 24.0, 30.0], "y": [0.038, 0.032, 0.026, 0.02],
+         "y_std": [0.002, 0.002, 0.002, 0.003], "coef": [0.05, -0.001], "notes": [],
+         "U_cr_predicted_mps": 62.0, "direction_from_deg": 216.87}
+
+
+@pytest.mark.ros
+@pytest.mark.browser
+@pytest.mark.timeout(300)
+def test_estimate_and_damping_trend_panels_draw(procs, browser):
+    spec = {**SPEC, "estimated": {"S1": 0.015}, "estimated_std": 0.003, "trend": TREND}
+    dash = procs(node_args("dashboard", "--port", "0"))
+    url = re.search(r"http://\S+/", dash.wait_line("dashboard: serving")).group(0)
+    procs(publisher_args(spec)).wait_line("contract_publisher: ready")
+    browser.get(url)
+    _wait(browser, "const p = window.__skewwind, c = p.charts, h = p.history, t = p.trend; return c && h && "
+                   "h.response && h.response.estimated && h.response.measured && c['chart-estimate'] && "
+                   "c['chart-estimate'].points >= 40 && t && t.points === 4", timeout=120)
+    h = browser.execute_script("return window.__skewwind.history")
+    assert h["estimated_sensors"] == ["accelerometer/S1"]
+    est = h["response"]["estimated"]
+    vals = [v for v in est["mean"][0] if v is not None]
+    assert vals and max(abs(abs(v) - 0.015) for v in vals) < 1e-9  # +-amp on each axis, as published
+    assert all(s == pytest.approx(0.003) for s in est["std"][0] if s is not None)
+    # the estimate (purple line and its +-2 sigma band) and the measured (red) on the estimate chart
+    for c in (PURPLE, RED):
+        assert browser.execute_script(_COUNT, "chart-estimate", list(c)) > 30, c
+    # the trend: windows with error bars (dark), the fit (blue), measured U_cr + interval (orange),
+    # predicted U_cr (green): each drawn
+    for c in (BLACK, BLUE, ORANGE, GREEN):
+        assert browser.execute_script(_COUNT, "chart-trend", list(c)) > 30, c
+    t = browser.execute_script("return window.__skewwind.trend")
+    assert t["curve"] > 50 and t["umax"] == pytest.approx(1.1 * 62.0)
+    info = browser.execute_script("return document.getElementById('trend-info').textContent")
+    assert "measured U_cr 50.0 m/s [44.0, 58.0] from 4 windows; predicted 62.0 m/s" in info
+    ARTIFACTS.mkdir(exist_ok=True)
+    assert browser.save_screenshot(str(ARTIFACTS / "dashboard_estimate_trend.png"))

@@ -119,7 +119,7 @@
     const ids = Object.keys(h.wind);
     let first = Infinity;
     for (const id of ids) if (h.wind[id].t.length) first = Math.min(first, h.wind[id].t[0]);
-    for (const src of ["predicted", "measured"]) {
+    for (const src of ["predicted", "measured", "estimated"]) {
       const q = h.response && h.response[src];
       if (q && q.t.length) first = Math.min(first, q.t[0]);
     }
@@ -141,6 +141,7 @@
       }
     }
     draw("chart-response", t0, t1, rs, { ylabel: (r ? r.sensor + " " + "xyz"[axis] : "response") + " [" + (r ? r.unit : "-") + "]" });
+    draw("chart-estimate", t0, t1, estimateSeries(r, axis), { ylabel: (r ? r.sensor + " " + "xyz"[axis] : "estimate") + " [" + (r ? r.unit : "-") + "]" });
     const f = h.flutter;
     draw("chart-margin", t0, t1, f ? [{ label: "margin U_cr/U_mean", t: f.t, ...f.margin, color: "#2e7d32" }] : [],
       { ylabel: "flutter margin [-]" });
@@ -152,6 +153,116 @@
       (zoom ? " \u00b7 zoomed (double-click: live)" : " \u00b7 live");
     updateSensors(h.sensors, r ? r.sensor : null);
   }
+
+  // estimated (state_estimator, +-2 sigma band from its std) vs measured at the chosen sensor; a GNSS sensor
+  // measures the total displacement and the estimate is the dynamic part: its mean over the range is removed
+  function estimateSeries(r, axis) {
+    const out = [];
+    if (!r) return out;
+    const e = r.estimated, m = r.measured, gnss = r.sensor.startsWith("gnss/");
+    if (e) {
+      const mean = e.mean[axis].map(num), sd = e.std[axis].map(num);
+      out.push({ label: "estimated \u00b12\u03c3", t: e.t, mean: mean, color: "#6a1b9a", dash: [],
+        min: mean.map((v, k) => (v === null || sd[k] === null ? null : v - 2 * sd[k])),
+        max: mean.map((v, k) => (v === null || sd[k] === null ? null : v + 2 * sd[k])) });
+    }
+    if (m) {
+      let off = 0;
+      if (gnss) {
+        const v = m.mean[axis].map(num).filter(x => x !== null && isFinite(x));
+        off = v.length ? v.reduce((a, b) => a + b, 0) / v.length : 0;
+      }
+      const sh = (a) => a.map(x => { const v = num(x); return v === null ? null : v - off; });
+      out.push({ label: gnss ? "measured \u2212 its mean" : "measured", t: m.t, mean: sh(m.mean[axis]),
+        min: sh(m.min[axis]), max: sh(m.max[axis]), color: "#c62828", dash: [6, 3] });
+    }
+    return out;
+  }
+
+  // ---- measured damping vs wind speed (the flutter monitor's trend document, from the pushed snapshot):
+  // windows with +-2 sigma error bars, the fit, its zero crossing U_cr with the interval, the predicted U_cr
+  function drawTrend(tr, predictedFallback) {
+    const cv = $("chart-trend");
+    if (!cv) return;
+    const dpr = window.devicePixelRatio || 1;
+    const W = cv.clientWidth || 400, H = cv.clientHeight || 200;
+    if (cv.width !== Math.round(W * dpr)) { cv.width = Math.round(W * dpr); cv.height = Math.round(H * dpr); }
+    const g = cv.getContext("2d");
+    g.setTransform(dpr, 0, 0, dpr, 0, 0);
+    g.clearRect(0, 0, W, H);
+    const L = 56, R = 10, T = 16, B = 30, pw = W - L - R, ph = H - T - B;
+    const U = tr ? tr.U_mps : [], y = tr ? tr.y : [], s = tr ? tr.y_std : [];
+    const pred = tr && tr.U_cr_predicted_mps !== null ? tr.U_cr_predicted_mps : num(predictedFallback);
+    const marks = [tr && tr.U_cr_mps, tr && tr.U_lo_mps, tr && tr.U_hi_mps, pred].filter(v => v !== null && v !== undefined && isFinite(v));
+    let umax = Math.max(1, ...U, ...marks) * 1.1;
+    let lo = 0, hi = 0;
+    U.forEach((u, k) => { lo = Math.min(lo, y[k] - 2 * s[k]); hi = Math.max(hi, y[k] + 2 * s[k]); });
+    if (!(hi > lo)) { lo = -1; hi = 1; }
+    const pad = 0.08 * (hi - lo); lo -= pad; hi += pad;
+    const X = (u) => L + (pw * u) / umax, Y = (v) => T + (ph * (hi - v)) / (hi - lo);
+    g.font = "11px system-ui, sans-serif"; g.strokeStyle = "#dde1e6"; g.fillStyle = "#556"; g.lineWidth = 1;
+    const ys = niceStep(hi - lo, 4);
+    g.textAlign = "right"; g.textBaseline = "middle";
+    for (let v = Math.ceil(lo / ys) * ys; v <= hi + 1e-12; v += ys) {
+      g.beginPath(); g.moveTo(L, Y(v)); g.lineTo(L + pw, Y(v)); g.stroke();
+      g.fillText(Math.abs(v) < 1e-12 ? "0" : +v.toPrecision(3) + "", L - 4, Y(v));
+    }
+    const xs = niceStep(umax, 6);
+    g.textAlign = "center"; g.textBaseline = "top";
+    for (let u = 0; u <= umax; u += xs) {
+      g.beginPath(); g.moveTo(X(u), T); g.lineTo(X(u), T + ph); g.stroke();
+      g.fillText(String(+u.toPrecision(4)), X(u), T + ph + 4);
+    }
+    g.fillText("mean wind speed U [m/s]", L + pw / 2, T + ph + 16);
+    g.strokeStyle = "#99a"; g.strokeRect(L, T, pw, ph);
+    g.save(); g.translate(12, T + ph / 2); g.rotate(-Math.PI / 2); g.textAlign = "center"; g.textBaseline = "middle";
+    g.fillText((tr && tr.indicator) || "damping indicator", 0, 0); g.restore();
+    g.save(); g.beginPath(); g.rect(L, T, pw, ph); g.clip();
+    g.strokeStyle = "#333"; g.beginPath(); g.moveTo(L, Y(0)); g.lineTo(L + pw, Y(0)); g.stroke();  // zero damping
+    if (tr && tr.U_lo_mps !== null && tr.U_cr_mps !== null) {  // interval of U_cr (open to the right: unbounded)
+      const a = X(tr.U_lo_mps), b = tr.U_hi_mps === null ? L + pw : X(tr.U_hi_mps);
+      g.globalAlpha = 0.2; g.fillStyle = "#ef6c00"; g.fillRect(a, T, b - a, ph); g.globalAlpha = 1;
+    }
+    let curve = 0;
+    if (tr && tr.fit_U_mps.length > 1) {
+      g.strokeStyle = "#1565c0"; g.lineWidth = 1.6; g.beginPath();
+      tr.fit_U_mps.forEach((u, k) => (k ? g.lineTo(X(u), Y(tr.fit_y[k])) : g.moveTo(X(u), Y(tr.fit_y[k]))));
+      g.stroke(); curve = tr.fit_U_mps.length;
+    }
+    g.strokeStyle = "#222"; g.fillStyle = "#222"; g.lineWidth = 1;
+    U.forEach((u, k) => {
+      g.beginPath(); g.moveTo(X(u), Y(y[k] - 2 * s[k])); g.lineTo(X(u), Y(y[k] + 2 * s[k])); g.stroke();
+      g.fillRect(X(u) - 2.5, Y(y[k]) - 2.5, 5, 5);
+    });
+    if (tr && tr.U_cr_mps !== null) {
+      g.strokeStyle = "#ef6c00"; g.lineWidth = 2; g.beginPath(); g.moveTo(X(tr.U_cr_mps), T); g.lineTo(X(tr.U_cr_mps), T + ph); g.stroke();
+    }
+    if (pred !== null && isFinite(pred)) {
+      g.strokeStyle = "#2e7d32"; g.lineWidth = 2; g.setLineDash([6, 3]);
+      g.beginPath(); g.moveTo(X(pred), T); g.lineTo(X(pred), T + ph); g.stroke(); g.setLineDash([]);
+    }
+    g.restore();
+    g.textAlign = "left"; g.textBaseline = "middle";
+    let x = L + 6;
+    for (const [lab, col, dash] of [["windows \u00b12\u03c3", "#222", []], ["fit", "#1565c0", []],
+      ["measured U_cr + interval", "#ef6c00", []], ["predicted U_cr", "#2e7d32", [6, 3]]]) {
+      g.strokeStyle = col; g.lineWidth = 2; g.setLineDash(dash);
+      g.beginPath(); g.moveTo(x, 8); g.lineTo(x + 16, 8); g.stroke(); g.setLineDash([]);
+      g.fillStyle = "#333"; g.fillText(lab, x + 20, 8); x += 28 + g.measureText(lab).width;
+    }
+    if (!U.length) { g.fillStyle = "#888"; g.textAlign = "center"; g.fillText("no OMA windows yet", L + pw / 2, T + ph / 2); }
+    const info = $("trend-info");
+    if (info) {
+      const f = (v) => (v === null || v === undefined ? "-" : v.toFixed(1));
+      info.textContent = !tr ? "no trend document yet" : tr.usable
+        ? "measured U_cr " + f(tr.U_cr_mps) + " m/s [" + f(tr.U_lo_mps) + ", " + (tr.U_hi_mps === null ? "\u221e" : f(tr.U_hi_mps)) +
+          "] from " + U.length + " windows; predicted " + (pred === null ? "none below the solver's limit" : f(pred) + " m/s")
+        : "no measured margin: " + tr.reason;
+    }
+    probe.trend = { points: U.length, curve: curve, umax: umax, lo: lo, hi: hi };
+    cv.dataset.points = String(U.length);
+  }
+  probe.drawTrend = drawTrend;
 
   function updateSensors(list, current) {
     const sel = $("hist-sensor");

@@ -259,6 +259,11 @@
     if (u === null) { const ws = Object.values(s.wind).map(w => num(w.U_mean_mps)).filter(v => v !== null); if (ws.length) u = ws.reduce((a, b) => a + b, 0) / ws.length; }
     renderPolar(s.polar, u);
     renderAlarms(s.alarms, s.rejected);
+    const tk = JSON.stringify([s.flutter_trend, s.flutter ? s.flutter.U_cr_mps : null]);
+    if (probe.drawTrend && tk !== probe.trendKey) {  // charts.js draws it; redraw only when it changed
+      probe.trendKey = tk;
+      probe.drawTrend(s.flutter_trend, s.flutter ? s.flutter.U_cr_mps : null);
+    }
     maybeFetchPlan(s);
     renderPlan(s);
   }
