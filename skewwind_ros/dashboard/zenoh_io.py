@@ -8,7 +8,7 @@ Key expressions (``<b>`` = bridge id, docs/dashboard.md has the full table):
   ``application/cdr;<pkg>/msg/<Type>`` (the schema part is the ROS type name);
 * summaries (JSON, encoding ``application/json``): ``skewwind/<b>/summary/wind/<id>``,
   ``skewwind/<b>/summary/response/<kind>/<id>``, ``skewwind/<b>/summary/flutter``,
-  ``skewwind/<b>/summary/polar``;
+  ``skewwind/<b>/summary/polar``, ``skewwind/<b>/summary/flutter_trend`` (the measured damping trend);
 * ``skewwind/<b>/state``: queryable only, the full dashboard state (JSON); ``skewwind/<b>/state/plan``: the
   plan view (JSON);
 * a queryable on ``skewwind/<b>/**`` answers any key with its latest sample (so a late subscriber gets the
@@ -124,6 +124,8 @@ def split_snapshot(bridge_id: str, snap: dict[str, Any]) -> dict[str, dict[str, 
         out[summary_key(bridge_id, "flutter")] = {"status": f or None, "alarms": snap["alarms"]}
     if snap["polar"] is not None:
         out[summary_key(bridge_id, "polar")] = snap["polar"]
+    if snap.get("flutter_trend") is not None:
+        out[summary_key(bridge_id, "flutter_trend")] = snap["flutter_trend"]
     return out
 
 

@@ -138,3 +138,33 @@ def test_bad_trend_documents_are_refused_and_named(text, match):
         s.set_flutter_trend(text)
     assert s.snapshot()["flutter_trend"]["U_cr_mps"] == 50.0  # the last good one stays
     assert not math.isnan(s.snapshot()["flutter_trend"]["fit_y"][0])
+
+
+def test_ros_messages_of_both_topics_feed_the_state_through_the_topic_table():
+    """The path both sources take (ros_io and the zenoh raw decode): contract topic -> role -> state."""
+    from skewwind_ros import msgs as sm
+    from skewwind_ros.contract import ESTIMATED_SENSORS_TOPIC, FLUTTER_TREND_TOPIC, TABLES
+    from skewwind_ros.dashboard.topics import apply_message, match_topic
+
+    s = DashboardState()
+    s.set_description(DESCRIPTION)
+    spec, _ = match_topic(ESTIMATED_SENSORS_TOPIC, "sensor_msgs/msg/PointCloud2")
+    assert spec.role == "estimated_table"
+    apply_message(s, spec, "", sm.table_to_cloud(_table(3), TABLES[ESTIMATED_SENSORS_TOPIC].fields,
+                                                 5_000_000_000, "bridge"))
+    assert s.history(span_s=5.0, sensor="gnss/G1")["response"]["estimated"]["t"] == pytest.approx(
+        [5.0, 5.05, 5.1])
+    spec, _ = match_topic(FLUTTER_TREND_TOPIC, "std_msgs/msg/String")
+    assert spec.role == "flutter_trend" and spec.latched
+    apply_message(s, spec, "", sm.json_string(_trend()))
+    assert s.snapshot()["flutter_trend"]["U_cr_mps"] == 50.0
+
+
+def test_trend_is_a_zenoh_summary():
+    from skewwind_ros.dashboard.zenoh_io import split_snapshot
+
+    s = DashboardState()
+    assert not any("flutter_trend" in k for k in split_snapshot("b1", s.snapshot()))
+    s.set_flutter_trend(json.dumps(_trend()))
+    out = split_snapshot("b1", s.snapshot())
+    assert out["skewwind/b1/summary/flutter_trend"]["U_mps"] == [10.0, 20.0, 30.0]
