@@ -117,3 +117,5 @@ def test_estimate_and_damping_trend_panels_draw(procs, browser):
     assert "measured U_cr 50.0 m/s [44.0, 58.0] from 4 windows; predicted 62.0 m/s" in info
     ARTIFACTS.mkdir(exist_ok=True)
     assert browser.save_screenshot(str(ARTIFACTS / "dashboard_estimate_trend.png"))
+    browser.execute_script("document.getElementById('chart-estimate').scrollIntoView()")
+    assert browser.save_screenshot(str(ARTIFACTS / "dashboard_estimate_chart.png"))

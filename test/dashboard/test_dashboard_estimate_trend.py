@@ -168,3 +168,36 @@ def test_trend_is_a_zenoh_summary():
     s.set_flutter_trend(json.dumps(_trend()))
     out = split_snapshot("b1", s.snapshot())
     assert out["skewwind/b1/summary/flutter_trend"]["U_mps"] == [10.0, 20.0, 30.0]
+
+
+@pytest.mark.parametrize("indicator, variable, degree, slope", [
+    ("damping", "U", 1, 0.02 / 50.0),        # falls linearly to zero at 50 m/s
+    ("damping", "U", 1, 1e-6),               # nearly flat: no bounded interval (U_hi unbounded)
+    ("zw", "U", 2, None),                     # the coupled-pair indicator, quadratic in U
+])
+def test_the_flutter_monitors_trend_document_is_what_the_state_reads(indicator, variable, degree, slope):
+    """flutter.measured.extrapolate -> MeasuredMargin.to_dict -> flutter_monitor's JSON (null for non-finite)
+    -> DashboardState: every window and the fit survive; the fit is zero at the stated U_cr."""
+    from skewwind_ros import msgs as sm
+    from skewwind_ros.flutter.measured import extrapolate
+    from skewwind_ros.nodes.flutter_monitor import _finite_or_none
+
+    rng = np.random.default_rng(3)
+    U = np.linspace(10.0, 30.0, 12)
+    y = 1e4 * (1.0 - (U / 55.0) ** 2) if slope is None else 0.02 - slope * U
+    sd = 0.02 * np.abs(y).max() * np.ones_like(U)
+    r = extrapolate(U, y + sd * rng.standard_normal(U.size), sd, indicator=indicator, variable=variable,
+                    degree=degree)
+    doc = {**r.to_dict(), "U_cr_predicted_mps": math.inf, "direction_from_deg": None}
+    s = DashboardState()
+    s.set_flutter_trend(sm.json_string(_finite_or_none(doc)).data)
+    tr = s.snapshot()["flutter_trend"]
+    assert tr["U_mps"] == pytest.approx(U.tolist()) and len(tr["y"]) == len(tr["y_std"]) == 12
+    assert tr["U_cr_predicted_mps"] is None and tr["usable"] == r.usable
+    np.testing.assert_allclose(tr["fit_y"], np.polynomial.polynomial.polyval(np.array(tr["fit_U_mps"]),
+                                                                            r.coef), rtol=1e-12)
+    if tr["U_cr_mps"] is not None:
+        assert float(np.polynomial.polynomial.polyval(tr["U_cr_mps"], r.coef)) == pytest.approx(
+            0.0, abs=1e-6 * np.abs(y).max())
+    if not math.isfinite(r.U_hi):
+        assert tr["U_hi_mps"] is None

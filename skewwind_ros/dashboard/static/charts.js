@@ -219,7 +219,7 @@
     g.fillText((tr && tr.indicator) || "damping indicator", 0, 0); g.restore();
     g.save(); g.beginPath(); g.rect(L, T, pw, ph); g.clip();
     g.strokeStyle = "#333"; g.beginPath(); g.moveTo(L, Y(0)); g.lineTo(L + pw, Y(0)); g.stroke();  // zero damping
-    if (tr && tr.U_lo_mps !== null && tr.U_cr_mps !== null) {  // interval of U_cr (open to the right: unbounded)
+    if (tr && tr.U_lo_mps !== null) {  // interval of U_cr (to the right edge when unbounded: only a lower bound)
       const a = X(tr.U_lo_mps), b = tr.U_hi_mps === null ? L + pw : X(tr.U_hi_mps);
       g.globalAlpha = 0.2; g.fillStyle = "#ef6c00"; g.fillRect(a, T, b - a, ph); g.globalAlpha = 1;
     }
