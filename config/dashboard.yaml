@@ -14,6 +14,7 @@ dashboard:
   bridge_id: default       # source zenoh: which bridge's keys (skewwind/<bridge_id>/**)
   zenoh_mode: raw          # source zenoh: raw = decode CDR samples (needs ROS msgs); state = poll the bridge's state
   state_poll_s: 0.5        # zenoh_mode state: poll period [s]
+  estimated_sensors: []    # items of /skewwind/estimated/sensors (state_estimator virtual_sensors); [] = its default
   zenoh:                   # source zenoh: explicit endpoints, multicast scouting off
     mode: peer
     connect: []            # e.g. [tcp/127.0.0.1:7447] or [tls/bridge.example.org:7447]

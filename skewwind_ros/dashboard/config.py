@@ -121,6 +121,9 @@ class DashboardConfig:
         Poll period of ``zenoh_mode: state`` [s].
     zenoh : ZenohSettings
         With ``source: zenoh``: the session (defaults: connect nowhere, listen nowhere; set one).
+    estimated_sensors : list of str
+        Ids of the items of ``/skewwind/estimated/sensors`` in order (the state_estimator's
+        ``virtual_sensors``); ``[]`` = its default, the description's accelerometers and GNSS sensors.
     """
 
     host: str = option("127.0.0.1", check=_ip_address)
@@ -138,6 +141,7 @@ class DashboardConfig:
     zenoh_mode: str = option("raw", choices=("raw", "state"))
     state_poll_s: float = option(0.5, unit="s", ge=0.05, le=3600)
     zenoh: ZenohSettings = field(default_factory=lambda: ZenohSettings(listen=[], connect=[]))
+    estimated_sensors: list[str] = option(default_factory=list, check=_pattern(ID_RE))
 
     @classmethod
     def from_dict(cls, d: Any, src: str = "<dict>") -> DashboardConfig:

@@ -139,7 +139,8 @@ def main(argv: list[str] | None = None) -> int:
     except ConfigError as exc:
         print(f"dashboard: configuration error: {exc}", file=sys.stderr)
         return 2
-    state = DashboardState(window_s=cfg.window_s, max_alarms=cfg.max_alarms, stale_after_s=cfg.stale_after_s)
+    state = DashboardState(window_s=cfg.window_s, max_alarms=cfg.max_alarms, stale_after_s=cfg.stale_after_s,
+                           estimated_sensors=cfg.estimated_sensors or None)
     try:
         server = DashboardServer(state, host=cfg.host, port=cfg.port, max_clients=cfg.max_clients,
                                  allowed_hosts=cfg.allowed_hosts, min_interval_s=cfg.min_push_interval_s)

@@ -52,6 +52,7 @@ def test_no_secrets_in_shipped_configs():
     ({"zenoh": {"mode": "mesh"}}, r"dashboard.zenoh.mode = 'mesh'"),
     ({"zenoh": {"multicast_scouting": "yes"}}, r"multicast_scouting = 'yes'"),
     ({"window_s": -1}, r"dashboard.window_s = -1"),
+    ({"estimated_sensors": ["A1", "a b"]}, r"dashboard.estimated_sensors = 'a b'"),
 ])
 def test_dashboard_config_errors_name_file_key_value(section, match):
     with pytest.raises(ConfigError, match=r"^my\.yaml: .*" + match):
@@ -115,3 +116,15 @@ def test_nested_zenoh_keeps_the_dashboards_own_defaults_and_suggests_keys():
         DashboardConfig.from_dict({"zenoh": {"conect": []}}, "d.yaml")
     a, b = DashboardConfig(), DashboardConfig.from_dict({}, "x")
     assert a == b and a.zenoh.listen is not b.zenoh.listen
+
+
+def test_estimated_sensors_reach_the_state_layout():
+    from skewwind_ros.dashboard.state import DashboardState
+
+    c = DashboardConfig.from_dict({"estimated_sensors": ["G1"]}, "d.yaml")
+    assert c.estimated_sensors == ["G1"] and DashboardConfig.from_dict({}, "d.yaml").estimated_sensors == []
+    s = DashboardState(estimated_sensors=c.estimated_sensors)
+    s.set_description('{"dt_s": 0.1, "sensors": [{"id": "A1", "kind": "accelerometer"}, '
+                      '{"id": "G1", "kind": "gnss"}]}')
+    with pytest.raises(ValueError, match=r"1 estimated sensors \['G1'\]"):
+        s.add_estimated_table(0.0, [[[0.0] * 12] * 2])
