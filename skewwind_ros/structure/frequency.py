@@ -235,15 +235,7 @@ def buffeting_response_fd(modal, A_b_el, S_aa: np.ndarray | Callable, freqs_hz=N
     cov = np.zeros((3, nm, nm))
     cov_chk = None if w_check is None else np.zeros((3, nm, nm))
     K0, C0 = np.asarray(modal.K_modal), np.asarray(modal.C_modal)
-    off_diag = np.count_nonzero(C0 - np.diag(np.diag(C0))) + np.count_nonzero(K0 - np.diag(np.diag(K0)))
-    coupled = K_ae is not None or C_ae is not None or off_diag > 0
-    hydro = include_hydro and modal.assembled is not None and bool(modal.assembled.freq_items)
-    coupled = coupled or hydro
-    K_c, C_c = K0, C0  # constant self-excited terms are folded in once, not per chunk
-    if K_ae is not None and not callable(K_ae) and np.shape(K_ae) == (nm, nm):
-        K_c, K_ae = K0 + np.asarray(K_ae), None
-    if C_ae is not None and not callable(C_ae) and np.shape(C_ae) == (nm, nm):
-        C_c, C_ae = C0 + np.asarray(C_ae), None
+    K_c, C_c, K_ae, C_ae, coupled, hydro = _folded_terms(modal, K0, C0, K_ae, C_ae, include_hydro)
     active = None if Wt_const is None else [c for c in range(3) if np.any(Wt_const[c])]
     if active is not None and len(active) < 3:  # a component that carries no load: no product for it
         Wt_const = Wt_const[active]
@@ -334,6 +326,25 @@ def _chunks(n_f: int, chunk: int, S_layout: str) -> list[slice]:
     if S_layout == "auto" and len(edges) > 2 and edges[-1] - edges[-2] == 3:
         edges[-2] -= 1 if edges[-2] - edges[-3] > 4 else -1
     return [slice(a, b) for a, b in zip(edges[:-1], edges[1:]) if b > a]
+
+
+def _folded_terms(modal, K0: np.ndarray, C0: np.ndarray, K_ae, C_ae, include_hydro: bool):
+    """Constant self-excited terms folded into the modal stiffness/damping once (not per chunk).
+
+    Returns ``(K_c, C_c, K_ae, C_ae, coupled, hydro)``: the folded matrices, what stays frequency-dependent
+    (None when folded), whether the modes couple (off-diagonal terms, self-excited or pontoon tables) and
+    whether the pontoon's frequency-dependent added mass/damping applies.
+    """
+    nm = K0.shape[0]
+    off_diag = np.count_nonzero(C0 - np.diag(np.diag(C0))) + np.count_nonzero(K0 - np.diag(np.diag(K0)))
+    hydro = include_hydro and modal.assembled is not None and bool(modal.assembled.freq_items)
+    coupled = K_ae is not None or C_ae is not None or off_diag > 0 or hydro
+    K_c, C_c = K0, C0
+    if K_ae is not None and not callable(K_ae) and np.shape(K_ae) == (nm, nm):
+        K_c, K_ae = K0 + np.asarray(K_ae), None
+    if C_ae is not None and not callable(C_ae) and np.shape(C_ae) == (nm, nm):
+        C_c, C_ae = C0 + np.asarray(C_ae), None
+    return K_c, C_c, K_ae, C_ae, coupled, hydro
 
 
 def _checked_inputs(modal, A_b_el, freqs_hz, T_GsGw, duration_s, S_layout) -> tuple[np.ndarray, np.ndarray]:
