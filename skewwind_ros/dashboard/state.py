@@ -27,6 +27,7 @@ from __future__ import annotations
 
 from collections import deque
 from collections.abc import Mapping, Sequence
+import json
 import math
 import threading
 import time
@@ -327,7 +328,6 @@ class DashboardState:
         def no_constant(c: str):
             raise ValueError(f"{FLUTTER_TREND_TOPIC}: {c} is not allowed (null marks unknown)")
 
-        import json  # noqa: PLC0415 - only the trend document needs it
         try:
             doc = json.loads(text, parse_constant=no_constant)
         except json.JSONDecodeError as exc:
