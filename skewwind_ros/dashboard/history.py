@@ -23,10 +23,11 @@ from __future__ import annotations
 
 from collections import deque
 import math
+from typing import Any
 
 import numpy as np
 
-from skewwind_ros.dashboard.stats import jsonable
+from skewwind_ros.dashboard.stats import CALM_SPEED_MPS, direction_from_deg, jsonable
 
 #: Default tiers: (bin width [s], number of bins kept): 30 min of 1 s, 3 h of 10 s, 24 h of 60 s bins.
 DEFAULT_TIERS: tuple[tuple[float, int], ...] = ((1.0, 1800), (10.0, 1080), (60.0, 1440))
@@ -228,3 +229,23 @@ def _merge(rows: np.ndarray, g: int, k: int) -> np.ndarray:
     with np.errstate(invalid="ignore"):
         out[:, 1 + 3 * k:] = np.add.reduceat(rows[:, 1 + 3 * k:], starts, axis=0)
     return out
+
+
+# ------------------------------------------------------------------ history queries as the charts draw them
+def wind_history(q: dict[str, Any]) -> dict[str, Any]:
+    """An anemometer's history query (channels speed, v_E, v_N) as speed mean/min/max and the direction FROM
+    of each bin's mean vector [deg] (None when the mean horizontal speed is below CALM_SPEED_MPS)."""
+    d = []
+    for e, n in zip(q["mean"][1], q["mean"][2]):
+        ok = e is not None and n is not None and math.hypot(e, n) >= CALM_SPEED_MPS
+        d.append(direction_from_deg(e, n) if ok else None)
+    return {"t": q["t"], "resolution_s": q["resolution_s"], "n": q["n"],
+            "speed_mps": {"mean": q["mean"][0], "min": q["min"][0], "max": q["max"][0]},
+            "direction_from_deg": d}
+
+
+def estimate_history(q: dict[str, Any]) -> dict[str, Any]:
+    """An estimate's history query (channels: 3 axes, then their stds) as ``mean``/``min``/``max`` of the
+    estimate per axis and ``std`` (each bin's mean std) per axis."""
+    return {"t": q["t"], "resolution_s": q["resolution_s"], "n": q["n"], "mean": q["mean"][:3],
+            "min": q["min"][:3], "max": q["max"][:3], "std": q["mean"][3:]}

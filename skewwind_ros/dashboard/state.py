@@ -27,7 +27,6 @@ from __future__ import annotations
 
 from collections import deque
 from collections.abc import Mapping, Sequence
-import json
 import math
 import threading
 import time
@@ -39,11 +38,16 @@ from skewwind_ros.contract import (
     BATCH_TOPIC,
     ESTIMATED_SENSORS_TOPIC,
     FLUTTER_STATUS_NAME,
-    FLUTTER_TREND_TOPIC,
     SENSORS_TOPIC,
 )
 from skewwind_ros.dashboard.description import check_id, finite_vec3, parse_description
-from skewwind_ros.dashboard.history import Series
+from skewwind_ros.dashboard.documents import (
+    direction_from_deg_of_beta_G,
+    estimated_items,
+    parse_trend,
+    polar_at,
+)
+from skewwind_ros.dashboard.history import Series, estimate_history, wind_history
 from skewwind_ros.dashboard.stats import (
     CALM_SPEED_MPS,
     WindowStats,
@@ -52,7 +56,6 @@ from skewwind_ros.dashboard.stats import (
     response_summary,
     wind_summary,
 )
-from skewwind_ros.wind.directions import meteo_from_beta_G
 
 #: diagnostic_msgs/DiagnosticStatus levels.
 LEVEL_NAMES = {0: "OK", 1: "WARN", 2: "ERROR", 3: "STALE"}
@@ -70,19 +73,6 @@ MAX_HISTORY_SPAN_S = 7 * 86400.0
 MAX_PENDING_TABLES = 256
 #: Largest polar accepted [directions].
 MAX_POLAR_POINTS = 3600
-#: Most OMA windows accepted in one measured-trend document.
-MAX_TREND_WINDOWS = 10000
-#: Points of the fit curve the snapshot gives for the trend chart.
-TREND_CURVE_POINTS = 101
-
-
-def direction_from_deg_of_beta_G(beta_G: np.ndarray | float, gs_azimuth_deg: float) -> np.ndarray:
-    """Direction FROM [deg, in [0, 360)] of the global mean yaw angle ``beta_G`` [rad] (paper eq. 10).
-
-    ``direction_from_deg = gs_azimuth_deg + 90 - degrees(beta_G)`` (module docstring derives it;
-    :func:`skewwind_ros.wind.directions.meteo_from_beta_G` computes it).
-    """
-    return np.degrees(meteo_from_beta_G(beta_G, math.radians(gs_azimuth_deg)))
 
 
 def _finite_time(t: float, what: str) -> float:
@@ -288,28 +278,10 @@ class DashboardState:
         dt, d, by_id = self._table_layout(ESTIMATED_SENSORS_TOPIC)
         order = self._estimated_ids if self._estimated_ids is not None else \
             [x["id"] for x in self._description["sensors"] if x["kind"] in self.STREAM_KINDS]
-        if a.ndim != 3 or a.shape[1] != len(order) or a.shape[2] != 12:
-            raise ValueError(f"{ESTIMATED_SENSORS_TOPIC} has shape {a.shape}; expected (rows, {len(order)} "
-                             f"estimated sensors {order[:8]}, 12 fields)")
-        if not np.isfinite(a).all():
-            raise ValueError(f"{ESTIMATED_SENSORS_TOPIC} has a non-finite value")
-        if (a[..., 6:] < 0).any():
-            raise ValueError(f"{ESTIMATED_SENSORS_TOPIC} has a negative standard deviation")
+        items = estimated_items(a, order, by_id)
         t0 = _finite_time(t0, ESTIMATED_SENSORS_TOPIC)
-        for k, sid in enumerate(order):
-            info = by_id.get(sid, {})
-            kind = info.get("kind")
-            if kind == "accelerometer":
-                T = info.get("T_GsS")
-                est, sd = a[:, k, 0:3], a[:, k, 6:9]
-                if T is not None:
-                    est, sd = est @ T, np.sqrt(sd ** 2 @ T ** 2)
-            elif kind == "gnss":
-                est, sd = a[:, k, 3:6], a[:, k, 9:12]
-            else:
-                continue
-            rows = np.concatenate([est, sd], axis=1).tolist()
-            with self._lock:
+        with self._lock:
+            for kind, sid, rows in items:
                 for i, row in enumerate(rows):
                     self._hist_add(f"{kind}/{sid}/estimated", t0 + i * dt, tuple(row))
                 self._touch(f"estimated/{kind}/{sid}", t0 + (len(rows) - 1) * dt)
@@ -322,63 +294,7 @@ class DashboardState:
         the extrapolated ``U_cr_mps`` with ``U_lo_mps``/``U_hi_mps`` (null: unknown / unbounded) and the
         predicted ``U_cr_predicted_mps``. NaN anywhere, unequal or overlong lists, a malformed fit: refused.
         """
-        if isinstance(text, bytes):
-            text = text.decode("utf-8")
-
-        def no_constant(c: str):
-            raise ValueError(f"{FLUTTER_TREND_TOPIC}: {c} is not allowed (null marks unknown)")
-
-        try:
-            doc = json.loads(text, parse_constant=no_constant)
-        except json.JSONDecodeError as exc:
-            raise ValueError(f"{FLUTTER_TREND_TOPIC} is not JSON: {exc}") from exc
-        if not isinstance(doc, dict):
-            raise ValueError(f"{FLUTTER_TREND_TOPIC} must be a JSON object")
-
-        def nums(key: str) -> list[float]:
-            v = doc.get(key, [])
-            if not isinstance(v, list) or len(v) > MAX_TREND_WINDOWS:
-                raise ValueError(f"{FLUTTER_TREND_TOPIC} {key} must be a list of at most {MAX_TREND_WINDOWS}")
-            for i, x in enumerate(v):
-                if isinstance(x, bool) or not isinstance(x, (int, float)) or not math.isfinite(x):
-                    raise ValueError(f"{FLUTTER_TREND_TOPIC} {key}[{i}] = {x!r} is not a finite number")
-            return [float(x) for x in v]
-
-        def opt(key: str, positive: bool = True) -> float | None:
-            x = doc.get(key)
-            if x is None:
-                return None
-            if isinstance(x, bool) or not isinstance(x, (int, float)) or not math.isfinite(x) \
-                    or (positive and x <= 0):
-                raise ValueError(f"{FLUTTER_TREND_TOPIC} {key} = {x!r} is not a "
-                                 f"{'positive ' if positive else ''}finite number or null")
-            return float(x)
-
-        U, y, y_std, coef = nums("U_mps"), nums("y"), nums("y_std"), nums("coef")
-        if not len(U) == len(y) == len(y_std):
-            raise ValueError(f"{FLUTTER_TREND_TOPIC} U_mps, y, y_std have lengths {len(U)}, {len(y)}, "
-                             f"{len(y_std)} (must be equal)")
-        if any(s < 0 for s in y_std):
-            raise ValueError(f"{FLUTTER_TREND_TOPIC} y_std has a negative value")
-        variable = doc.get("variable", "U")
-        if variable not in ("U", "U2") or len(coef) > 4:
-            raise ValueError(f"{FLUTTER_TREND_TOPIC} fit: variable {variable!r} (U or U2) with at most 4 "
-                             f"coefficients, got {len(coef)}")
-        out = {"usable": bool(doc.get("usable", False)), "reason": str(doc.get("reason", ""))[:300],
-               "indicator": str(doc.get("indicator", ""))[:64], "variable": variable,
-               "U_mps": U, "y": y, "y_std": y_std, "coef": coef,
-               **{k: opt(k) for k in ("U_cr_mps", "U_lo_mps", "U_hi_mps", "U_data_max_mps",
-                                      "U_cr_predicted_mps")},
-               "direction_from_deg": opt("direction_from_deg", positive=False),
-               "level": opt("level"), "windows": len(U)}
-        ends = [x for x in (max(U, default=None), out["U_cr_mps"], out["U_hi_mps"], out["U_cr_predicted_mps"])
-                if x is not None]
-        out["fit_U_mps"], out["fit_y"] = [], []
-        if coef and ends:
-            u = np.linspace(0.0, 1.1 * max(ends), TREND_CURVE_POINTS)
-            x = u if variable == "U" else u * u
-            out["fit_U_mps"] = u.tolist()
-            out["fit_y"] = np.polynomial.polynomial.polyval(x, coef).tolist()
+        out = parse_trend(text)
         with self._lock:
             self._trend = out
             self.version += 1
@@ -612,7 +528,7 @@ class DashboardState:
             wind = {}
             for key, h in sorted(self._hist.items()):
                 if key.startswith("wind/"):
-                    wind[key[5:]] = _wind_history(h.query(t0, t1, points))
+                    wind[key[5:]] = wind_history(h.query(t0, t1, points))
             sensors = sorted({k.rsplit("/", 1)[0] for k in self._hist
                               if k.split("/", 1)[0] in self.STREAM_KINDS})
             estimated = sorted(k.rsplit("/", 1)[0] for k in self._hist if k.endswith("/estimated"))
@@ -623,7 +539,7 @@ class DashboardState:
                     h = self._hist.get(f"{sensor}/{source}")
                     resp[source] = None if h is None else h.query(t0, t1, points)
                 h = self._hist.get(f"{sensor}/estimated")
-                resp["estimated"] = None if h is None else _estimate_history(h.query(t0, t1, points))
+                resp["estimated"] = None if h is None else estimate_history(h.query(t0, t1, points))
             fl = self._hist.get("flutter")
             flutter = None
             if fl is not None:
@@ -681,46 +597,3 @@ class DashboardState:
                 "rejected": {k: {"count": v, "last": self._last_reject[k]}
                              for k, v in sorted(self._rejected.items())},
             }
-
-
-def _wind_history(q: dict[str, Any]) -> dict[str, Any]:
-    """An anemometer's history query (channels speed, v_E, v_N) as speed mean/min/max and the direction FROM
-    of each bin's mean vector [deg] (None when the mean horizontal speed is below CALM_SPEED_MPS)."""
-    d = []
-    for e, n in zip(q["mean"][1], q["mean"][2]):
-        ok = e is not None and n is not None and math.hypot(e, n) >= CALM_SPEED_MPS
-        d.append(direction_from_deg(e, n) if ok else None)
-    return {"t": q["t"], "resolution_s": q["resolution_s"], "n": q["n"],
-            "speed_mps": {"mean": q["mean"][0], "min": q["min"][0], "max": q["max"][0]},
-            "direction_from_deg": d}
-
-
-def _estimate_history(q: dict[str, Any]) -> dict[str, Any]:
-    """An estimate's history query (channels: 3 axes, then their stds) as ``mean``/``min``/``max`` of the
-    estimate per axis and ``std`` (each bin's mean std) per axis."""
-    return {"t": q["t"], "resolution_s": q["resolution_s"], "n": q["n"], "mean": q["mean"][:3],
-            "min": q["min"][:3], "max": q["max"][:3], "std": q["mean"][3:]}
-
-
-def polar_at(directions_deg: np.ndarray, U_cr: np.ndarray, direction_deg: float) -> float:
-    """U_cr [m/s] at ``direction_deg``: periodic linear interpolation between the two nearest polar points.
-
-    +inf stays +inf when either neighbour is +inf (no finite flutter speed to interpolate toward).
-    """
-    d = np.mod(np.asarray(directions_deg, float), 360.0)
-    u = np.asarray(U_cr, float)
-    order = np.argsort(d)
-    d, u = d[order], u[order]
-    x = direction_deg % 360.0
-    if d.size == 1:
-        return float(u[0])
-    k = int(np.searchsorted(d, x))
-    lo, hi = (k - 1) % d.size, k % d.size
-    d_lo, d_hi = d[lo], d[hi]
-    span = (d_hi - d_lo) % 360.0
-    if span == 0.0:
-        return float(u[lo])
-    f = ((x - d_lo) % 360.0) / span
-    if not (math.isfinite(u[lo]) and math.isfinite(u[hi])):
-        return math.inf
-    return float(u[lo] + f * (u[hi] - u[lo]))
