@@ -60,6 +60,18 @@ class _Progress:
 
         return cb
 
+    def tenths(self, what: str) -> Any:
+        """``cb(k, n)``: a "<what> k/n" line each time k/n passes another 10 % (and at the last)."""
+        shown = [-1]
+
+        def cb(k: int, n: int) -> None:
+            step = 10 * k // max(n, 1)
+            if step > shown[0] or k >= n:
+                shown[0] = step
+                self.stage(f"{what} {k}/{n}")
+
+        return cb
+
     def done(self) -> None:
         print(file=sys.stderr)
 
@@ -241,11 +253,11 @@ def _analyse(args: argparse.Namespace, pr: _Progress) -> tuple[dict[str, Any], d
     pr.stage(f"writing {out}: report.json, index.html, {n_psd} PSD plot(s) of {len(rep['channels'])} "
              f"compared channels (--max-plots {args.max_plots})"
              + (", the identification plot" if "frequencies" in ident else "")
-             + (" (the PSD plots are the slow part, about 0.5 s each; --max-plots 0 leaves them out)"
-                if n_psd >= 10 else ""))
-    units = {k: ("m" if "/d" in k else "m/s$^2$") for k in rep["channels"]}
+             + (" (the PSD plots are the slow part; --max-plots 0 leaves them out)" if n_psd >= 10 else ""))
+    units = {k: ("m" if "/d" in k else "m/s²") for k in rep["channels"]}
     title = f"skewwind validation of {Path(args.bag).name} ({mode} predictions)"
-    paths = write_report(rep, out, units=units, max_plots=args.max_plots, title=title)
+    paths = write_report(rep, out, units=units, max_plots=args.max_plots, title=title,
+                         progress=pr.tenths("PSD plot"))
     return rep, paths, mode, len(acc_only)
 
 

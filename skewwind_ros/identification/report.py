@@ -6,7 +6,7 @@ Public names: :func:`write_report`.
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 import html
 import json
 import os
@@ -22,29 +22,69 @@ def _f3(v: Any) -> str:
     return "-" if v is None else f"{v:.3f}"
 
 
-def _plot_psd(path: Path, name: str, ch: Mapping[str, Any], unit: str) -> None:
-    import matplotlib  # lazy: measured import cost (0.4 s with pyplot), only plots need it
+def _plain(x: float, _pos: Any = None) -> str:
+    """A tick label as plain text (``0.01``, ``1e-05``): no mathtext to parse and lay out."""
+    return f"{x:g}"
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt  # lazy: after matplotlib.use("Agg")
 
-    f = np.asarray(ch["f"])
-    fig, (a1, a2) = plt.subplots(2, 1, figsize=(7, 6), sharex=True, gridspec_kw={"height_ratios": [3, 1.4]})
-    a1.loglog(f[1:], np.asarray(ch["psd_measured"])[1:], label="measured", lw=1.2)
-    a1.loglog(f[1:], np.asarray(ch["psd_predicted"])[1:], label="predicted", lw=1.2)
-    a1.set_ylabel(f"PSD [({unit})$^2$/Hz]")
-    ratio = ch.get("std_ratio")
-    a1.set_title(f"{name}: std ratio {ratio:.3f}" if ratio is not None else name)
-    a1.legend()
-    a1.grid(True, which="both", alpha=0.3)
-    a2.semilogx(f[1:], np.asarray(ch["coherence"])[1:], color="k", lw=1)
-    a2.set_ylim(0, 1.05)
-    a2.set_ylabel("coherence [-]")
-    a2.set_xlabel("frequency [Hz]")
-    a2.grid(True, which="both", alpha=0.3)
-    fig.tight_layout()
-    fig.savefig(path, dpi=90)
-    plt.close(fig)
+class _PsdFigure:
+    """One figure for every PSD plot of a report: its lines get each channel's data (``set_data``).
+
+    Cheap on purpose (39 plots of the sample bag took 115 s at load): plain-text tick labels instead of
+    matplotlib's mathtext ones on the log axes, fixed margins instead of ``tight_layout``, the Agg canvas
+    of a bare :class:`~matplotlib.figure.Figure` (no pyplot state), and its artists (ticks, legend, grid)
+    made once.
+    """
+
+    DPI = 90
+
+    def __init__(self) -> None:
+        # lazy: measured import cost (0.4 s with pyplot), only plots need it; Figure needs no pyplot
+        from matplotlib.backends.backend_agg import FigureCanvasAgg
+        from matplotlib.figure import Figure
+        from matplotlib.ticker import FuncFormatter, NullFormatter
+
+        self.fig = Figure(figsize=(7, 6), dpi=self.DPI)
+        FigureCanvasAgg(self.fig)
+        a1, a2 = self.fig.subplots(2, 1, sharex=True, gridspec_kw={"height_ratios": [3, 1.4]})
+        self.fig.subplots_adjust(left=0.12, right=0.97, top=0.94, bottom=0.09, hspace=0.08)
+        a1.set_xscale("log")
+        a1.set_yscale("log")
+        a2.set_xscale("log")
+        for axis in (a1.xaxis, a1.yaxis, a2.xaxis):
+            axis.set_major_formatter(FuncFormatter(_plain))
+            axis.set_minor_formatter(NullFormatter())
+        (self.meas,) = a1.plot([], [], label="measured", lw=1.2)
+        (self.pred,) = a1.plot([], [], label="predicted", lw=1.2)
+        (self.coh,) = a2.plot([], [], color="k", lw=1)
+        a1.legend(loc="upper right")
+        a1.grid(True, which="both", alpha=0.3)
+        a2.set_ylim(0, 1.05)
+        a2.set_ylabel("coherence [-]")
+        a2.set_xlabel("frequency [Hz]")
+        a2.grid(True, which="both", alpha=0.3)
+        self.a1, self.a2 = a1, a2
+
+    def draw(self, path: Path, name: str, ch: Mapping[str, Any], unit: str) -> None:
+        """``path``: measured and predicted PSD [unit^2/Hz] and their coherence against frequency [Hz]."""
+        f = np.asarray(ch["f"], dtype=float)[1:]
+        pm = np.asarray(ch["psd_measured"], dtype=float)[1:]
+        pp = np.asarray(ch["psd_predicted"], dtype=float)[1:]
+        self.meas.set_data(f, pm)
+        self.pred.set_data(f, pp)
+        self.coh.set_data(f, np.asarray(ch["coherence"], dtype=float)[1:])
+        ok = (f > 0) & np.isfinite(f)
+        if ok.any():
+            self.a2.set_xlim(f[ok].min(), f[ok].max())
+        pos = np.concatenate([pm[np.isfinite(pm) & (pm > 0)], pp[np.isfinite(pp) & (pp > 0)]])
+        if pos.size:
+            lo, hi = pos.min(), pos.max()
+            pad = (hi / lo) ** 0.04 if hi > lo else 10.0
+            self.a1.set_ylim(lo / pad, hi * pad)
+        self.a1.set_ylabel(f"PSD [({unit})²/Hz]")
+        ratio = ch.get("std_ratio")
+        self.a1.set_title(f"{name}: std ratio {ratio:.3f}" if ratio is not None else name)
+        self.fig.savefig(path, dpi=self.DPI)
 
 
 def _plot_fdd(path: Path, ident: Mapping[str, Any], model: Sequence[float] | None) -> None:
@@ -52,10 +92,13 @@ def _plot_fdd(path: Path, ident: Mapping[str, Any], model: Sequence[float] | Non
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt  # lazy: after matplotlib.use("Agg")
+    from matplotlib.ticker import FuncFormatter, NullFormatter
 
     f, s1 = np.asarray(ident["f"]), np.asarray(ident["s1"])
     fig, ax = plt.subplots(figsize=(7, 4))
     ax.semilogy(f[1:], s1[1:], lw=1, label=f"{ident['method'].upper()} first singular value (measured)")
+    ax.yaxis.set_major_formatter(FuncFormatter(_plain))  # plain text: mathtext labels are slow to lay out
+    ax.yaxis.set_minor_formatter(NullFormatter())
     for k, fi in enumerate(ident["frequencies"]):
         ax.axvline(fi, color="C1", ls="-", lw=1, label="identified" if k == 0 else None)
     for k, fm in enumerate(model or []):
@@ -73,20 +116,40 @@ def _plot_fdd(path: Path, ident: Mapping[str, Any], model: Sequence[float] | Non
 
 def write_report(report: Mapping[str, Any], out_dir: str | os.PathLike[str], *,
                  units: Mapping[str, str] | None = None, title: str = "skewwind validation",
-                 max_plots: int = 60) -> dict[str, Path]:
-    """Write ``report.json``, PNGs and ``index.html`` into ``out_dir``; returns their paths by role."""
+                 max_plots: int = 60, progress: Callable[[int, int], None] | None = None
+                 ) -> dict[str, Path]:
+    """Write ``report.json``, PNGs and ``index.html`` into ``out_dir``; returns their paths by role.
+
+    Parameters
+    ----------
+    report : mapping
+        The comparison of :func:`~skewwind_ros.identification.validate_arrays`.
+    out_dir : path
+        Report folder (created).
+    units : mapping, optional
+        Channel -> unit of its samples (plain text, e.g. ``m/s²``; default ``m/s²``).
+    title : str
+        Page title.
+    max_plots : int
+        PSD plots drawn at most (the first channels with a spectrum).
+    progress : callable, optional
+        ``progress(k, n)`` after the k-th of the n PSD plots (k = 1..n), the slow part of the report.
+    """
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     paths: dict[str, Path] = {"json": out / "report.json"}
     out_json = dict(report)
     (out / "report.json").write_text(json.dumps(out_json, indent=1, allow_nan=False, default=float))
+    todo = [(name, ch) for k, (name, ch) in enumerate(report["channels"].items())
+            if k < max_plots and ch.get("f")]
     pngs = []
-    for k, (name, ch) in enumerate(report["channels"].items()):
-        if k >= max_plots or not ch.get("f"):
-            continue
+    fig = _PsdFigure() if todo else None
+    for k, (name, ch) in enumerate(todo):
         p = out / f"psd_{name.replace('/', '_')}.png"
-        _plot_psd(p, name, ch, (units or {}).get(name, "m/s$^2$"))
+        fig.draw(p, name, ch, (units or {}).get(name, "m/s²"))
         pngs.append((name, p))
+        if progress is not None:
+            progress(k + 1, len(todo))
     ident = report.get("identification")
     if ident and "frequencies" in ident:
         _plot_fdd(out / "identification.png", ident, report.get("model_frequencies"))
