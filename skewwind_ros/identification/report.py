@@ -92,7 +92,7 @@ def _plot_fdd(path: Path, ident: Mapping[str, Any], model: Sequence[float] | Non
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt  # lazy: after matplotlib.use("Agg")
-    from matplotlib.ticker import FuncFormatter, NullFormatter
+    from matplotlib.ticker import FuncFormatter, NullFormatter  # lazy: with matplotlib, only plots need it
 
     f, s1 = np.asarray(ident["f"]), np.asarray(ident["s1"])
     fig, ax = plt.subplots(figsize=(7, 4))
