@@ -163,7 +163,7 @@ def test_help_into_a_closed_pipe_is_no_traceback(monkeypatch, capsys):
     out = os.fdopen(w, "w", buffering=1)
     monkeypatch.setattr(sys, "stdout", out)
     try:
-        assert main(["--help"]) == 1
+        assert main(["--help"]) == 141  # 128 + SIGPIPE, quiet (nodes/stdout_pipe.py)
     finally:
         monkeypatch.undo()
         try:

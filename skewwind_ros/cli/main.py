@@ -8,7 +8,8 @@ docstrings from the files with :mod:`ast` (importing every subcommand cost 0.7 s
 Errors: a user error (a bad argument, a refused configuration, a missing file) is one line on stderr and
 exit 2; any other failure one line and exit 1. A traceback only with ``--debug`` (``skewwind --debug
 <command>``, also accepted after the command, before a ``--``) or the environment variable
-``SKEWWIND_DEBUG=1``.
+``SKEWWIND_DEBUG=1``. A reader of stdout that leaves early (``skewwind info BAG | head``) ends it quietly
+with exit 141 (:mod:`skewwind_ros.nodes.stdout_pipe`).
 """
 
 from __future__ import annotations
@@ -23,6 +24,7 @@ import sys
 from skewwind_ros import __version__
 import skewwind_ros.cli as _cli_pkg
 from skewwind_ros.cli._args import debug_enabled, one_line
+from skewwind_ros.nodes.stdout_pipe import silence_stdout, stdout_closed
 
 #: module name -> subcommand name, where they differ (``import`` is a Python keyword).
 _ALIASES = {"import_data": "import"}
@@ -77,11 +79,13 @@ def _take_debug(argv: list[str]) -> tuple[list[str], bool]:
 def main(argv: list[str] | None = None) -> int:
     """``skewwind <command> ...``: the subcommand's exit code (2: a user error, one line on stderr)."""
     try:
-        return _main(argv)
-    except BrokenPipeError:  # `skewwind --help | head`: the reader left; no traceback (Python docs' recipe)
-        devnull = os.open(os.devnull, os.O_WRONLY)
-        os.dup2(devnull, sys.stdout.fileno())
-        return 1
+        code = _main(argv)
+        sys.stdout.flush()  # buffered output meets a closed pipe here, inside the try, not at exit
+        return code
+    except BrokenPipeError:  # `skewwind info BAG | head`: the reader left; quiet (nodes/stdout_pipe.py)
+        if not stdout_closed():
+            raise
+        return silence_stdout()
 
 
 def _main(argv: list[str] | None) -> int:
@@ -109,6 +113,8 @@ def _main(argv: list[str] | None) -> int:
         print(f"skewwind {name}: error: {one_line(exc)}", file=sys.stderr)
         return 2
     except Exception as exc:  # noqa: BLE001 - one line, not a traceback; --debug shows it
+        if isinstance(exc, BrokenPipeError) and stdout_closed():
+            raise  # the reader of stdout left, not a failure: main() exits quietly
         print(f"skewwind {name}: failed: {type(exc).__name__}: {one_line(exc)} (--debug shows the "
               "traceback)", file=sys.stderr)
         return 1

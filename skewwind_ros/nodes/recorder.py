@@ -67,6 +67,7 @@ from skewwind_ros.nodes import parameters, runtime
 from skewwind_ros.nodes.dds_profile import apply_loopback_profile
 from skewwind_ros.nodes.diagnostics import Health
 from skewwind_ros.nodes.params_files import check_params_files, one_line
+from skewwind_ros.nodes.stdout_pipe import print_out
 
 _DEFAULT_EXCLUDE = r"^/(rosout|parameter_events)$"
 #: the latched topics /tf_static is made of (argument names of tf_static.static_transforms)
@@ -384,8 +385,8 @@ def main(argv: list[str] | None = None) -> int:
     """
     args = list(sys.argv if argv is None else ["recorder", *argv])
     if parameters.help_requested(args):  # the parameters, read from the declarations; no ROS started
-        print(parameters.help_text("recorder", [Recorder], (__doc__ or "").strip().splitlines()[0]))
-        return 0
+        return print_out(parameters.help_text("recorder", [Recorder],
+                                              (__doc__ or "").strip().splitlines()[0]))
     try:  # a missing, unreadable or malformed --params-file: one line, not rcl's traceback
         check_params_files(args)
     except (OSError, ValueError) as exc:

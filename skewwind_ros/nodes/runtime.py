@@ -29,6 +29,7 @@ from rclpy.node import Node
 from skewwind_ros.nodes import intra, parameters
 from skewwind_ros.nodes.dds_profile import apply_loopback_profile
 from skewwind_ros.nodes.params_files import check_params_files, one_line
+from skewwind_ros.nodes.stdout_pipe import print_out
 from skewwind_ros.nodes.supervisor import CONFIG_ERROR, READY_LINE
 
 
@@ -128,8 +129,7 @@ def run_nodes(factories: Sequence[Callable[[StopFlag], Node]], argv: list[str] |
     """
     args = list(sys.argv if argv is None else ["skewwind_node", *argv])
     if parameters.help_requested(args):  # the parameters, read from the declarations; no ROS started
-        print(node_help(args[0], factories))
-        return 0
+        return print_out(node_help(args[0], factories))  # `--help | head`: quiet exit 141
     try:  # a missing, unreadable or malformed --params-file: one line, not rcl's traceback
         check_params_files(args)
     except (OSError, ValueError) as exc:
