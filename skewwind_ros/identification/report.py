@@ -77,10 +77,12 @@ class _PsdFigure:
         if ok.any():
             self.a2.set_xlim(f[ok].min(), f[ok].max())
         pos = np.concatenate([pm[np.isfinite(pm) & (pm > 0)], pp[np.isfinite(pp) & (pp > 0)]])
-        if pos.size:
+        if pos.size:  # the limits of this channel, never the previous plot's
             lo, hi = pos.min(), pos.max()
             pad = (hi / lo) ** 0.04 if hi > lo else 10.0
             self.a1.set_ylim(lo / pad, hi * pad)
+        else:  # nothing positive to show on a log axis
+            self.a1.set_ylim(0.1, 10.0)
         self.a1.set_ylabel(f"PSD [({unit})²/Hz]")
         ratio = ch.get("std_ratio")
         self.a1.set_title(f"{name}: std ratio {ratio:.3f}" if ratio is not None else name)

@@ -55,3 +55,17 @@ def test_validate_prints_a_psd_line_every_tenth(capsys):
     lines = [ln for ln in capsys.readouterr().err.replace("\r", "\n").splitlines() if "PSD plot" in ln]
     assert len(lines) == 11  # 1/39, then each further 10 %, the last 39/39
     assert lines[0].endswith("PSD plot 1/39") and lines[-1].endswith("PSD plot 39/39")
+
+
+def test_a_channel_with_nothing_positive_still_plots(report, tmp_path):
+    """All-zero spectra (a dead channel after a live one): a plot of its own, not the last one's limits."""
+    import copy
+
+    rep = copy.deepcopy(report)
+    dead = rep["channels"]["S2/y"]
+    dead["psd_measured"] = [0.0] * len(dead["f"])
+    dead["psd_predicted"] = [0.0] * len(dead["f"])
+    calls = []
+    write_report(rep, tmp_path, progress=lambda k, n: calls.append(k))
+    assert calls == list(range(1, 7))
+    assert (tmp_path / "psd_S2_y.png").stat().st_size > 5000
