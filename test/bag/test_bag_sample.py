@@ -124,8 +124,10 @@ def test_validate_cli_drives_the_in_process_twin(tmp_path):
         assert ch["std_predicted"] is not None and ch["std_predicted"] > 0, name
     # the model frequencies come from the twin's modal model (ascending, positive, one per kept mode); they
     # equal the bag's recorded ones only while the bridge model is unchanged (then: regenerate the bag)
-    fm = np.asarray(rep["model_frequencies"])
+    # (all of them in model_frequencies_all; model_frequencies keeps the ones the identified modes matched)
+    fm = np.asarray(rep.get("model_frequencies_all", rep["model_frequencies"]))
     assert len(fm) >= 10 and np.all(fm > 0) and np.all(np.diff(fm) >= 0)
+    assert set(rep["model_frequencies"]) <= set(fm.tolist())
 
 
 @pytest.mark.timeout(120)
