@@ -78,10 +78,15 @@ def test_node_parameter_files_are_the_only_defaults():
         return {_GATE_PARAMS[f][0] for call in re.findall(r"gate_limits\(([^)]*)\)", text)
                 for f in re.findall(r'"(\w+)"', call)}
 
+    from skewwind_ros.nodes.flutter_monitor import _MEASURED_PARAMS
+
+    def tables(n):  # the flutter monitor declares its measured_* parameters from a table
+        return {k for k, _d, _o in _MEASURED_PARAMS} if n == "flutter_monitor" else set()
+
     common = set(re.findall(r'param\(self, "(\w+)"', src["twin_node"]))
     assert common == set(node_defaults("aero_forces")) - {"gap_timeout_s"} - gates(src["aero_forces"])
     for n in ("anemometer", "aero_forces", "structure", "flutter_monitor"):
-        declared = set(re.findall(r'param\(self, "(\w+)"', src[n])) | common | gates(src[n])
+        declared = set(re.findall(r'param\(self, "(\w+)"', src[n])) | common | gates(src[n]) | tables(n)
         assert set(node_defaults(n)) == declared, n
         tree = ast.parse(src[n])
         literal = [c.args[1].value for c in ast.walk(tree) if isinstance(c, ast.Call)

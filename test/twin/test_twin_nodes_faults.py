@@ -410,11 +410,12 @@ def test_error_from_the_physics_in_a_callback_drops_the_input_and_the_node_goes_
     with supervised([{"name": "aero_forces", "node": "aero_forces", "args": args}], ros_env,
                     tmp_path) as (sup, log), ros_node(ros_env) as (node, ex):
         diags, outs = [], []
-        node.create_subscription(DiagnosticArray, DIAGNOSTICS_TOPIC, diags.append, qos.RELIABLE)
+        dsub = node.create_subscription(DiagnosticArray, DIAGNOSTICS_TOPIC, diags.append, qos.RELIABLE)
         sub = node.create_subscription(PointCloud2, FORCE_TOPIC, outs.append, qos.RELIABLE)
         pub = node.create_publisher(PointCloud2, WIND_TOPIC, qos.RELIABLE)
-        assert spin_until(ex, lambda: pub.get_subscription_count() >= 1 and sub.get_publisher_count() >= 1,
-                          60.0), log.getvalue()
+        # /diagnostics matched too: the drop is published at once and not again (the next table clears it)
+        assert spin_until(ex, lambda: pub.get_subscription_count() >= 1 and sub.get_publisher_count() >= 1
+                          and dsub.get_publisher_count() >= 1, 60.0), log.getvalue()
         U, b, th = element_mean_wind(cfg, layout)
         W = np.zeros((1, layout.n_elements, 6))
         W[0, :, 3], W[0, :, 4], W[0, :, 5] = U, b, th
