@@ -8,20 +8,27 @@ import json
 import numpy as np
 import pytest
 
-from skewwind_ros.estimation import SteadyStateFilter, score_channels
+from skewwind_ros.estimation import SteadyStateFilter, make_sensor, score_channels
 from skewwind_ros.estimation.build import base_load_model, model_factory
 from skewwind_ros.estimation.model import twin_parts
 from skewwind_ros.twin import Twin, load_twin_config
 from skewwind_ros.twin.wind_stage import storm_of
 
-NOISE = {"accelerometer": 0.002, "gnss": 0.01}
+NOISE = {"accelerometer": 0.002, "gnss": 0.01, "displacement": 0.01}
 
 
-@pytest.mark.timeout(600)
-def test_lateral_displacement_at_unmeasured_girder_nodes():
-    """Default bridge, 10 accelerometers + 3 GNSS at 20 Hz, 400 s after spin-up: the smoothed lateral
-    (local y) dynamic displacement at every node more than 100 m from a sensor within 10 % NRMSE and at
-    least 90 % of the truth inside +-2 sigma."""
+@pytest.mark.timeout(900)
+def test_girder_node_displacement_lateral_met_vertical_and_torsion_limited_by_the_layout():
+    """Default bridge, 10 accelerometers + 3 GNSS at 20 Hz, 400 s after spin-up, every node more than 100 m
+    from a sensor (docs/estimation.md, "Twin-generated data"):
+
+    * lateral (local y): smoothed dynamic displacement within 10 % NRMSE, >= 90 % inside +-2 sigma;
+    * vertical (z) and torsion (rx): not to 10 %, and that is the sensor layout, not the model: the 13
+      vertical channels see only 7 independent vertical shapes (7 stations) of the 48 vertical modes below
+      0.41 Hz; the filter's own sigma says so (sigma / prior sigma >= 0.5) and the error is what the sigma
+      states (NRMSE / (sigma / prior) within 0.8-1.5, coverage >= 85 %); with 40 virtual vertical
+      displacement sensors along the girder the same model estimates the vertical displacement to 10 %.
+    """
     cfg = load_twin_config().replace(duration=400.0, spinup=200.0)
     tw = Twin(cfg, with_flutter=False)
     nodes, acc, disp = [], [], []
@@ -29,7 +36,7 @@ def test_lateral_displacement_at_unmeasured_girder_nodes():
     while k < cfg.n_steps:
         n = min(tw.block, cfg.n_steps - k)
         _a, _w, o, _f = tw.advance(n)
-        nodes.append(np.asarray(o.nodes)[..., :3])
+        nodes.append(np.asarray(o.nodes))
         acc.append(o.sensor_accel_local)
         disp.append(o.sensors[..., 3:])
         k += n
@@ -39,8 +46,10 @@ def test_lateral_displacement_at_unmeasured_girder_nodes():
     ids = [s.id for s in L.sensors]
     sensors = [s for s in L.bridge.sensors if s.id in ids]
     parts = twin_parts(st)
-    make = model_factory(parts, base_load_model(parts, storm_of(cfg, L)), sensors, cfg.dt, NOISE)
-    model = make(1.0)
+    # the filter carries exactly the twin's self-excited terms of the mean wind
+    assert np.array_equal(parts["K_ae"], st.Kae) and np.array_equal(parts["C_ae"], st.Cae)
+    load = base_load_model(parts, storm_of(cfg, L))
+    model = model_factory(parts, load, sensors, cfg.dt, NOISE)(1.0)
     rng = np.random.default_rng(5)
     cols = []
     for s in sensors:
@@ -48,20 +57,50 @@ def test_lateral_displacement_at_unmeasured_girder_nodes():
         v = acc[:, j] if s.kind == "accelerometer" else disp[:, j] - st.mean_disp[j]
         cols.append(v + rng.normal(0.0, NOISE[s.kind], v.shape))
     y = np.concatenate(cols, axis=1)
-    kf = SteadyStateFilter(model)
-    res = kf.smooth(y)
     br = L.bridge
     s_sens = np.array([s.s_m for s in sensors])
     far = np.flatnonzero(np.min(np.abs(br.s_nodes[:, None] - s_sens[None]), 1) > 100)
     far = far[(far > 0) & (far < br.n_nodes - 1)]  # the abutments do not move
     assert far.size > 100
-    rows = model.node_rows("displacement", "Ls")[far * 6 + 1]
     TL = np.swapaxes(br.T_GsLs_nodes, 1, 2)
-    truth = np.einsum("nij,tnj->tni", TL, nodes)[:, far, 1]
+    truth_L = np.concatenate([np.einsum("nij,tnj->tni", TL, nodes[..., :3]),
+                              np.einsum("nij,tnj->tni", TL, nodes[..., 3:])], axis=-1)  # (t, N, 6) Ls
     cut = slice(int(60 / cfg.dt), -int(60 / cfg.dt))  # the filter's start-up and the smoother's end
-    sc = score_channels((res.x @ rows.T)[cut], truth[cut], kf.std(rows, smoothed=True))
+
+    def scores(m, yy, dof):
+        kf = SteadyStateFilter(m)
+        rows = m.node_rows("displacement", "Ls")[far * 6 + dof]
+        sd = kf.std(rows, smoothed=True)
+        prior = np.sqrt(np.einsum("ij,jk,ik->i", rows, m.prior_covariance(), rows))
+        sc = score_channels((kf.smooth(yy).x @ rows.T)[cut], truth_L[cut, far, dof], sd)
+        return sc, float(np.median(sd / prior))
+
+    sc, _ = scores(model, y, 1)
     assert sc["nrmse"].max() <= 0.10, sc["nrmse"].max()
     assert sc["coverage"].min() >= 0.90, sc["coverage"].min()
+    for dof in (2, 3):  # vertical, torsion
+        sc, ratio = scores(model, y, dof)
+        med = float(np.median(sc["nrmse"]))
+        assert ratio >= 0.5, (dof, ratio)
+        assert 0.8 <= med / ratio <= 1.5, (dof, med, ratio)
+        assert np.median(sc["coverage"]) >= 0.85, (dof, np.median(sc["coverage"]))
+    # the spatial rank of the vertical channels over the vertical modes below 0.41 Hz
+    nm = model.nm
+    f = np.asarray(st.modal.freqs_hz)
+    dom = (np.asarray(st.modal.phi_local()) ** 2).sum(0).argmax(0)
+    vert = np.flatnonzero((dom == 2) & (f < 0.41))
+    zc = [i for i, c in enumerate(model.channels) if c.axis == 2]
+    Sz = model.rows(sensors, "displacement", frame="Ls")[zc][:, vert]
+    sv = np.linalg.svd(Sz / np.linalg.norm(Sz, axis=0), compute_uv=False)
+    assert vert.size >= 40 and len(zc) == 13 and int((sv > 0.05 * sv[0]).sum()) == 7, (vert.size, sv)
+    # the same model with 40 virtual vertical displacement sensors: the vertical displacement to 10 %
+    extra = [make_sensor(br, f"V{i}", "displacement", s)
+             for i, s in enumerate(np.linspace(0.0, br.length, 42)[1:-1])]
+    model_x = model_factory(parts, load, sensors + extra, cfg.dt, NOISE)(1.0)
+    q = np.linalg.lstsq(st.modal.phi_dof, nodes.reshape(nodes.shape[0], -1).T, rcond=None)[0].T
+    v = q @ model_x.rows(extra, "measured")[:, :nm].T
+    sc, _ = scores(model_x, np.concatenate([y, v + rng.normal(0.0, NOISE["displacement"], v.shape)], 1), 2)
+    assert np.median(sc["nrmse"]) <= 0.10, np.median(sc["nrmse"])
 
 
 @pytest.fixture(scope="module")
