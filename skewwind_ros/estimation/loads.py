@@ -17,9 +17,13 @@ The rules (:class:`LoadModel` says which one built it):
     The modal buffeting-load cross-spectra ``S_QQ(f) = W S_aa(f) W^T`` (eq. 139: the modal load matrix of
     :func:`~skewwind_ros.structure.aeroelastic.modal_buffeting_matrix` and the turbulence cross-spectra of
     :func:`~skewwind_ros.wind.coherence.cross_spectral_blocks` at the current mean wind) on a log grid; for
-    each mode the first-order spectrum is fitted to ``S_QQ,ii`` over ``[f_i / 3, 3 f_i]`` (least squares in
-    log S, over ``a_i`` on a log grid, ``Qw_ii`` in closed form), i.e. the load PSD **near each mode**, where
-    its response is made, sets the white-noise intensity. Cross-intensities: ``Qw_ij = rho_ij sqrt(Qw_ii
+    each mode the first-order spectrum is fitted to ``S_QQ,ii`` over ``[f_i / 10, 3 f_i]`` (least squares in
+    log S, over ``a_i`` on a log grid, ``Qw_ii`` in closed form), i.e. the load PSD **where each mode's
+    response is made** (the resonant peak and the background below it) sets the white-noise intensity. With
+    the band ``[f_i / 3, 3 f_i]`` the fit of the lightly damped lateral modes ran to ``a_i = 0.02 omega_i``
+    (an ``f^-2`` spectrum down to ``f_i / 50``): 2-10 x the true load at ``f_i / 10``, their response
+    variance overstated about 2 x, and the lateral sigma conservative (err/sigma 0.53-0.61,
+    docs/estimation.md). Cross-intensities: ``Qw_ij = rho_ij sqrt(Qw_ii
     Qw_jj)`` with ``rho_ij`` the co-coherence ``Re S_ij / sqrt(S_ii S_jj)`` at the grid frequency nearest
     ``sqrt(f_i f_j)``, projected on the positive semidefinite correlation matrices (eigenvalues clipped at
     zero, unit diagonal restored).
@@ -103,7 +107,8 @@ def modal_load_spectra(modal, P_el, points, storm, freqs_hz, chunk: int = 8) -> 
     return out
 
 
-def buffeting_load_model(modal, P_el, points, storm, n_grid: int = 48, band: float = 3.0) -> LoadModel:
+def buffeting_load_model(modal, P_el, points, storm, n_grid: int = 48, band: float = 3.0,
+                         band_low: float | None = 10.0) -> LoadModel:
     """The ``buffeting`` rule of the module docstring: first-order load spectra fitted near each mode.
 
     Parameters
@@ -113,17 +118,20 @@ def buffeting_load_model(modal, P_el, points, storm, n_grid: int = 48, band: flo
     n_grid : int
         Points of the log frequency grid from ``f_1 / (2 band)`` to ``2 band f_max``.
     band : float
-        Half-width factor of the fitting band ``[f_i / band, band f_i]``.
+        Upper factor of the fitting band ``[f_i / band_low, band f_i]``.
+    band_low : float, optional
+        Lower factor (default 10: the background part of the response; ``None``: ``band``).
     """
     f_m = np.asarray(modal.freqs_hz, float)
     om_m = 2 * np.pi * f_m
-    f = np.geomspace(f_m.min() / (2 * band), f_m.max() * 2 * band, n_grid)
+    lo = band if band_low is None else float(band_low)
+    f = np.geomspace(f_m.min() / (2 * max(band, lo)), f_m.max() * 2 * band, n_grid)
     S = modal_load_spectra(modal, P_el, points, storm, f)
     Sd = np.maximum(np.einsum("fii->fi", S), 0.0)  # (n_f, nm)
     floor = 1e-12 * max(float(Sd.max()), np.finfo(float).tiny)
     logS = np.log(Sd + floor)
     om = 2 * np.pi * f
-    inband = (f[:, None] >= f_m[None] / band) & (f[:, None] <= f_m[None] * band)  # (n_f, nm)
+    inband = (f[:, None] >= f_m[None] / lo) & (f[:, None] <= f_m[None] * band)  # (n_f, nm)
     a_try = om_m[None, :] * np.geomspace(0.02, 50.0, 64)[:, None]  # (n_a, nm)
     # log S ~ log(2 Qw) - log(om^2 + a^2): for each a the best log(2 Qw) is the in-band mean of the residual
     L = np.log(om[None, :, None] ** 2 + a_try[:, None, :] ** 2)  # (n_a, n_f, nm)

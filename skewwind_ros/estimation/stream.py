@@ -68,7 +68,7 @@ class StreamingEstimator:
         Model error tolerated by the innovation test: the window's NIS per degree of freedom must also be
         above ``1 + nis_tolerance`` (or below ``1 / (1 + nis_tolerance)``) to fire. The chi-square band alone
         is that of a perfect model (within 2 % of 1 over 60 s of 39 channels); on the twin's own data the
-        default bridge's model gives 1.14 (docs/estimation.md), a real disagreement (a wrong sign) several.
+        default bridge's model gives 1.17 (docs/estimation.md), a real disagreement (a wrong sign) several.
     """
 
     def __init__(self, model: EstimatorModel, dead_after: int = 100, nis_window: int = 1200,
