@@ -33,7 +33,7 @@ import time
 
 from mcap.reader import make_reader
 import numpy as np
-from rclpy.serialization import serialize_message
+from rclpy.serialization import deserialize_message, serialize_message
 
 from skewwind_ros import msgs
 from skewwind_ros.bag.reader import BagReader
@@ -49,6 +49,7 @@ from skewwind_ros.contract import (
     WIND_TOPIC,
     sensor_topic,
 )
+from skewwind_ros.msgs import PointCloud2
 from skewwind_ros.nodes.rosenv import process_domain_lease
 
 N_ANEM, N_ACC, N_GNSS, N_ELEM, N_NODES, BLOCK, FS = 3, 10, 3, 200, 201, 20, 20.0
@@ -192,13 +193,17 @@ def bench_write_read(tmp: Path, seconds: float, seconds_tables: float) -> dict[s
 _PUB = textwrap.dedent('''
     import struct, sys, time
     import rclpy
+    from rclpy._rclpy_pybind11 import RCLError
+    from rclpy.duration import Duration
     from rclpy.node import Node
     from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
     from rclpy.serialization import serialize_message
     from skewwind_ros.bench.bag import _twin_messages
     from skewwind_ros.bag.schemas import message_class
     from skewwind_ros.contract import CLOCK_TOPIC
+    from skewwind_ros.nodes.dds_profile import apply_loopback_profile
     speedup, wall = float(sys.argv[1]), float(sys.argv[2])
+    apply_loopback_profile()  # as every node of the project: loopback, writers that wait (dds_profile.py)
     rclpy.init()
     node = Node("bench_twin_pub")
     q = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_ALL)
@@ -213,7 +218,7 @@ _PUB = textwrap.dedent('''
         rclpy.spin_once(node, timeout_sec=0.01)
         if time.time() - t0 > 20: sys.exit(3)
     print("matched", flush=True)
-    sent, start, sec = 0, time.perf_counter(), 0
+    sent, refused, start, sec = 0, 0, time.perf_counter(), 0
     while time.perf_counter() - start < wall:
         base = sec * 1_000_000_000
         for pub, buf, t, clock in tmpl:
@@ -222,12 +227,20 @@ _PUB = textwrap.dedent('''
                 time.sleep(max(0.0, min(due - time.perf_counter(), 0.002)))
             ts = base + t + 1  # +1 ns: no stamp is 0 (the recorder counts distinct stamps per topic)
             struct.pack_into("<iI", buf, 4, ts // 1_000_000_000, ts % 1_000_000_000)  # header/clock stamp
-            pub.publish(bytes(buf))
+            while True:  # a refused sample (writer history full for max_blocking_time) is sent again
+                try:
+                    pub.publish(bytes(buf))
+                    break
+                except RCLError:
+                    refused += 1
             sent += 1
         sec += 1
     el = time.perf_counter() - start
-    print(f"sent {sent} in {el:.2f} s ({sent / el:.0f} msg/s, {sec} s of sim time)", flush=True)
-    time.sleep(2.0)
+    print(f"sent {sent} in {el:.2f} s ({sent / el:.0f} msg/s, {sec} s of sim time); refused {refused}",
+          flush=True)
+    # a reliable writer's unacknowledged samples die with it: leave only when the recorder has them all
+    acked = all(p.wait_for_all_acked(Duration(seconds=60)) for p in pubs.values())
+    print(f"acked {acked} after {time.perf_counter() - start - el:.2f} s", flush=True)
 ''')
 
 
@@ -238,11 +251,31 @@ def _env() -> dict[str, str]:
     return env
 
 
-def _recorder(env, out: Path, regex: str) -> subprocess.Popen:
+def _recorder(env, out: Path, regex: str, compression: str = "lz4", log=subprocess.PIPE) -> subprocess.Popen:
     return subprocess.Popen([sys.executable, "-m", "skewwind_ros.nodes.recorder", "--ros-args", "-p",
                              f"output:={out}", "-p", f"regex:={regex}", "-p", "discovery_period_s:=0.05",
-                             "-p", "compression:=lz4"], env=env, stdout=subprocess.PIPE,
+                             "-p", f"compression:={compression}"], env=env, stdout=log,
                             stderr=subprocess.STDOUT, text=True)
+
+
+def _flushed(log: Path) -> int:
+    """The recorder's newest ``[recorder] flushed N`` (messages on disk), 0 before the first."""
+    found = re.findall(r"\[recorder\] flushed (\d+)", log.read_text(errors="replace"))
+    return int(found[-1]) if found else 0
+
+
+def _wait_recorder_quiet(log: Path, quiet_s: float = 2.0, bound_s: float = 120.0) -> None:
+    """Wait until the recorder's flushed count has not grown for ``quiet_s`` (it flushes every chunk and at
+    least every second while messages arrive), at most ``bound_s``: the twin's writers must stay alive until
+    the recorder has taken their samples (a reliable writer's unacknowledged samples die with it)."""
+    t_end, last, since = time.monotonic() + bound_s, -1, time.monotonic()
+    while time.monotonic() < t_end:
+        n = _flushed(log)
+        if n != last:
+            last, since = n, time.monotonic()
+        elif time.monotonic() - since >= quiet_s:
+            return
+        time.sleep(0.1)
 
 
 def _stop(p: subprocess.Popen) -> str:
@@ -256,21 +289,24 @@ def _stop(p: subprocess.Popen) -> str:
             p.wait()
 
 
-def bench_record_50x(tmp: Path, wall_s: float) -> dict[str, float]:
+def bench_record_synthetic(tmp: Path, wall_s: float, speed: float) -> dict[str, float]:
+    """A publisher process emitting the twin's topics at ``speed`` times their real-time rates into the
+    recorder; loss per topic counted against the publisher's own count (distinct stamps)."""
     env = _env()
     script = tmp / "bench_pub.py"
     script.write_text(_PUB)
-    out = tmp / "rec50"
+    out = tmp / f"rec{speed:g}x"
     rec = _recorder(env, out, f"^{NAMESPACE}|^{CLOCK_TOPIC}$")
     try:
         time.sleep(1.0)
-        pub = subprocess.run([sys.executable, str(script), "50", str(wall_s)], env=env, capture_output=True,
-                             text=True, timeout=wall_s + 60)
+        pub = subprocess.run([sys.executable, str(script), str(speed), str(wall_s)], env=env,
+                             capture_output=True, text=True, timeout=wall_s + 120)
         line = [ln for ln in pub.stdout.splitlines() if ln.startswith("sent")]
         if not line:
             raise RuntimeError(f"publisher failed: {pub.stdout}{pub.stderr}")
         sent = int(line[0].split()[1])
         sim_s = int(re.search(r"(\d+) s of sim", line[0]).group(1))
+        refused = int(re.search(r"refused (\d+)", line[0]).group(1))
     finally:
         _stop(rec)
     r = BagReader(out)
@@ -286,11 +322,154 @@ def bench_record_50x(tmp: Path, wall_s: float) -> dict[str, float]:
     lost = {t: v for t, v in lost.items() if v}
     size = sum(f.stat().st_size for f in out.glob("*.mcap"))
     el = float(re.search(r"in ([\d.]+) s", line[0]).group(1))
-    print(f"record at 50x real time: {sim_s} s of twin output in {el:.1f} s wall; publisher sent {sent} "
-          f"messages ({sent / el:.0f} msg/s, {size / el / 1e6:.1f} MB/s written); recorder got {got}")
-    print(f"  lost per topic: {lost or 'none (zero loss)'}; no duplicate stamps: {stamps_ok}")
-    return {"record_50x_sent": sent, "record_50x_got": got, "record_50x_msgs_per_s": sent / el,
-            "record_50x_lost": sum(lost.values())}
+    print(f"record, publisher asked for {speed:g}x real time: {sim_s} s of twin output in {el:.1f} s wall "
+          f"({sim_s / el:.0f}x reached); publisher sent {sent} messages ({sent / el:.0f} msg/s, "
+          f"{size / el / 1e6:.1f} MB/s written, {refused} publishes refused and resent); recorder got {got}")
+    print(f"  lost per topic: {lost or 'none (zero loss)'}; no duplicate stamps: {stamps_ok}; loss account: "
+          f"{r.report.loss.text()}")
+    return {"sent": sent, "got": got, "msgs_per_s": sent / el, "lost": sum(lost.values()),
+            "refused": refused, "rtf": sim_s / el}
+
+
+#: the twin's lockstep tables (every step, in blocks; the girder-nodes table is off in ``bench twin``)
+_LOCKSTEP_TABLES = (WIND_TOPIC, BATCH_TOPIC, FORCE_TOPIC, MOTION_TOPIC, SENSORS_TOPIC)
+#: the per-sample sensor topics (one sample per message)
+_PER_SAMPLE = re.compile(f"^{NAMESPACE}(anemometer/(?!batch$)|predicted/(accelerometer|gnss)/)")
+
+
+def _lockstep_once(tmp: Path, env: dict, cfg_path: Path, sim_s: float, block: int, decimation: int,
+                   record: bool, k: int) -> dict:
+    """One lockstep run of the twin's four node processes (``bench twin``'s pipeline, per-sample topics at
+    every ``decimation``-th sample), with or without a ``recorder`` of every twin topic beside it.
+
+    The run starts only once the recorder subscribes to every topic the twin publishes (the bench node's
+    lockstep readiness waits for it), so nothing is published before the recorder can take it. Returns the
+    real-time factor and, with the recorder, the per-topic loss against what the twin published: every
+    table topic's rows add up to the run's steps, every per-sample topic has ``steps / decimation``
+    distinct stamps."""
+    import rclpy  # lazy: only the ROS parts of the benchmark need it
+    from rclpy.executors import SingleThreadedExecutor
+
+    from skewwind_ros.bench import twin as bt
+    from skewwind_ros.msgs import qos
+    from skewwind_ros.nodes.lockstep import Readiness
+    from skewwind_ros.nodes.rosenv import apply_ros_environment
+    from skewwind_ros.nodes.supervisor import Supervisor, config_from_dict
+
+    n_total = int(round(sim_s * FS))
+    spec = bt._pipeline_spec(cfg_path, "lockstep", sim_s, "linear", block, True, tmp, False, False)
+    for nd in spec["nodes"]:
+        if nd["name"] in ("anemometer", "structure"):
+            nd["args"] += ["-p", f"per_sample_decimation:={decimation}"]
+    out = tmp / f"lockstep_rec_{k}"
+    rec_log = tmp / f"recorder_{k}.log"
+    rec = None
+    if record:
+        with open(rec_log, "w") as fh:
+            rec = _recorder(env, out, f"^{NAMESPACE}|^{CLOCK_TOPIC}$", compression="zstd", log=fh)
+    sup = Supervisor(config_from_dict(spec, bt.ROOT), env=env, echo=None)
+    restore_env = apply_ros_environment(env)
+    ctx = rclpy.Context()
+    rclpy.init(context=ctx)
+    node = rclpy.create_node("bench", context=ctx)
+    ex = SingleThreadedExecutor(context=ctx)
+    ex.add_node(node)
+    arrivals: list[tuple[float, int]] = []
+    sub = node.create_subscription(PointCloud2, SENSORS_TOPIC,
+                                   lambda m: arrivals.append((time.time(), m.height)), qos.LOCKSTEP)
+    n_topics = len(_LOCKSTEP_TABLES) + N_ANEM + N_ACC + N_GNSS
+
+    def recorder_has_everything() -> bool:
+        if sub.get_publisher_count() < 1:
+            return False
+        if rec is None:
+            return True
+        mine = [t for t, _ in node.get_topic_names_and_types() if t.startswith(NAMESPACE)
+                and node.count_publishers(t) > 0]
+        subscribed = [t for t in mine if any(i.node_name == "recorder"
+                                              for i in node.get_subscriptions_info_by_topic(t))]
+        return len(subscribed) == len(mine) >= n_topics
+
+    Readiness(node, recorder_has_everything)
+    sup.start()
+    try:
+        deadline = time.monotonic() + 600.0
+        while time.monotonic() < deadline and sum(a[1] for a in arrivals) < n_total:
+            ex.spin_once(timeout_sec=0.01)
+            sup.poll()
+        if rec is not None:  # the twin is done; its writers stay until the recorder has it all
+            _wait_recorder_quiet(rec_log)
+    finally:
+        sup.stop()
+        ex.remove_node(node)
+        node.destroy_node()
+        rclpy.shutdown(context=ctx)
+        restore_env()
+        if rec is not None:
+            _stop(rec)
+    rows = sum(a[1] for a in arrivals)
+    if rows < n_total or len(arrivals) < 2:
+        raise RuntimeError(f"lockstep: only {rows}/{n_total} steps arrived")
+    res = {"rtf": (rows - arrivals[0][1]) / FS / (arrivals[-1][0] - arrivals[0][0])}
+    if rec is None:
+        return res
+    r = BagReader(out)
+    stamps: dict[str, set] = {}
+    rows_of: dict[str, int] = {}
+    first_sensors, last_data = None, 0  # receive (log) times in the bag [ns]
+    for m in r.messages():
+        if m.topic == SENSORS_TOPIC:
+            first_sensors = m.log_time if first_sensors is None else min(first_sensors, m.log_time)
+        if m.topic in _LOCKSTEP_TABLES or _PER_SAMPLE.match(m.topic):
+            last_data = max(last_data, m.log_time)
+        if m.topic in _LOCKSTEP_TABLES:  # rows of a block (the motion table: the block's last step only)
+            rows_of[m.topic] = rows_of.get(m.topic, 0) + deserialize_message(m.data, PointCloud2).height
+        elif _PER_SAMPLE.match(m.topic):
+            stamps.setdefault(m.topic, set()).add(bytes(m.data[4:12]))  # header stamp
+    n_per = -(-n_total // decimation)  # steps k with k % decimation == 0
+    want = {t: n_total for t in _LOCKSTEP_TABLES}
+    want[MOTION_TOPIC] = n_total // block
+    got = dict(rows_of)
+    for t in stamps:
+        want[t], got[t] = n_per, len(stamps[t])
+    lost = {t: want[t] - got.get(t, 0) for t in want if want[t] != got.get(t, 0)}
+    # the recording's own pace: from its first prediction table to the last twin sample it took, as the
+    # lockstep's factor counts from the first prediction table (both exclude that first block)
+    if first_sensors is not None and last_data > first_sensors:
+        res["rtf_bag"] = (n_total - block) / FS / ((last_data - first_sensors) * 1e-9)
+    res.update({"lost": lost, "per_sample_topics": len(stamps), "samples": sum(want.values()),
+                "messages": r.report.recovered, "loss_text": r.report.loss.text(), "intact": r.report.intact})
+    return res
+
+
+def bench_lockstep_record(tmp: Path, sim_s: float, runs: int, block: int = 100,
+                          decimation: int = 5) -> dict[str, float]:
+    """The twin's lockstep (four node processes, ``bench twin``'s linear pipeline with per-sample topics)
+    without and with a ``recorder`` of every twin topic beside it, interleaved ``runs`` times; medians of
+    the real-time factors, their ratio, and the loss of every recorded run."""
+    from skewwind_ros.bench import twin as bt  # lazy: imports rclpy
+
+    env = _env()
+    env["OPENBLAS_NUM_THREADS"] = "1"
+    cfg = bt._cfg_file(tmp, spinup_s=0.0, duration_s=sim_s)
+    bare, rec, losses = [], [], []
+    for k in range(runs):
+        bare.append(_lockstep_once(tmp, env, cfg, sim_s, block, decimation, False, k)["rtf"])
+        r = _lockstep_once(tmp, env, cfg, sim_s, block, decimation, True, k)
+        rec.append(min(r["rtf"], r.get("rtf_bag", 0.0)))  # the twin's pace or the recording's, the slower
+        losses.append(r)
+        print(f"  run {k + 1}: lockstep alone {bare[-1]:.0f}x; with recorder: lockstep {r['rtf']:.0f}x, "
+              f"recording {r.get('rtf_bag', 0.0):.0f}x; recorded "
+              f"{r['messages']} messages; against the twin's {r['samples']} samples on "
+              f"{len(_LOCKSTEP_TABLES)} tables + {r['per_sample_topics']} per-sample topics lost "
+              f"{sum(r['lost'].values())} {r['lost'] or ''}; bag: {r['loss_text']}", flush=True)
+    mb, mr = float(np.median(bare)), float(np.median(rec))
+    lost = sum(sum(r["lost"].values()) for r in losses)
+    print(f"lockstep linear, block {block}, per-sample topics every {decimation} sample(s), {sim_s:g} s "
+          f"simulated, median of {runs}: alone {mb:.0f}x, with recorder {mr:.0f}x real time (ratio "
+          f"{mr / mb:.2f}); lost {lost} of {sum(r['samples'] for r in losses)} samples; every bag intact: "
+          f"{all(r['intact'] for r in losses)}")
+    return {"rtf_bare": mb, "rtf_rec": mr, "lost": lost, "intact": all(r["intact"] for r in losses)}
 
 
 def bench_replay_fast(tmp: Path, seconds: float) -> dict[str, float]:
@@ -328,22 +507,35 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog="skewwind bench bag", description=__doc__)
     ap.add_argument("--quick", action="store_true", help="smaller sizes (smoke run)")
     ap.add_argument("--skip-ros", action="store_true", help="only the in-process write/read benchmarks")
+    ap.add_argument("--lockstep-only", action="store_true",
+                    help="only the lockstep twin without / with a recorder (the issue-16 row)")
+    ap.add_argument("--lockstep-s", type=float, default=600.0, help="simulated seconds per lockstep run")
+    ap.add_argument("--runs", type=int, default=3, help="lockstep runs (without and with the recorder)")
     args = ap.parse_args(argv)
     tmp = Path(tempfile.mkdtemp(prefix="skewwind_bench_bag_"))
     try:
         seconds = 60.0 if args.quick else 600.0
-        print(f"machine: {os.cpu_count()} cores, shared; {time.strftime('%Y-%m-%d %H:%M:%S')}")
-        r = bench_write_read(tmp, seconds, 10.0 if args.quick else 60.0)
-        ok = r["write_False"] >= 20_000
-        print(f"target: in-process writing >= 20,000 msg/s: {r['write_False']:.0f} msg/s -> "
-              f"{'met' if ok else 'NOT met'}")
-        if not args.skip_ros:
+        print(f"machine: {os.cpu_count()} cores, shared, load {os.getloadavg()[0]:.1f}; "
+              f"{time.strftime('%Y-%m-%d %H:%M:%S')}")
+        if not args.lockstep_only:
+            r = bench_write_read(tmp, seconds, 10.0 if args.quick else 60.0)
+            ok = r["write_False"] >= 20_000
+            print(f"target: in-process writing >= 20,000 msg/s: {r['write_False']:.0f} msg/s -> "
+                  f"{'met' if ok else 'NOT met'}")
+        if not args.skip_ros and not args.lockstep_only:
             rp = bench_replay_fast(tmp, 60.0 if args.quick else 300.0)
             print(f"target: replay >= 10,000 msg/s: {rp['replay_msgs_per_s']:.0f} -> "
                   f"{'met' if rp['replay_msgs_per_s'] >= 10_000 else 'NOT met'}")
-            rr = bench_record_50x(tmp, 5.0 if args.quick else 20.0)
-            met = rr["record_50x_lost"] == 0 and rr["record_50x_got"] == rr["record_50x_sent"]
-            print(f"target: recorder keeps up at 50x with zero loss: {'met' if met else 'NOT met'}")
+            for speed in (50.0, 100.0):
+                rr = bench_record_synthetic(tmp, 5.0 if args.quick else 20.0, speed)
+                met = rr["lost"] == 0 and rr["got"] == rr["sent"]
+                print(f"target: recorder takes everything a publisher sends at {speed:g}x with zero loss: "
+                      f"{'met' if met else 'NOT met'} (the publisher reached {rr['rtf']:.0f}x)")
+        if not args.skip_ros or args.lockstep_only:
+            rl = bench_lockstep_record(tmp, 120.0 if args.quick else args.lockstep_s, args.runs)
+            met = rl["lost"] == 0 and rl["intact"] and rl["rtf_rec"] >= 100.0
+            print(f"target: the lockstep twin with a recorder beside it >= 100x real time, 0 lost: "
+                  f"{'met' if met else 'NOT met'} ({rl['rtf_rec']:.0f}x, {rl['lost']} lost)")
     finally:
         shutil.rmtree(tmp, ignore_errors=True)
     return 0

@@ -9,6 +9,13 @@ So, for a process that is about to initialise rclpy with LOCALHOST, :func:`apply
 * writes :data:`PROFILE_XML` (a Fast DDS default participant profile: shared memory plus UDPv4 restricted
   to 127.0.0.1, discovery by unicast to 127.0.0.1 only, no multicast: the rmw's LOCALHOST setup with the
   interface restricted) to a private per-user folder, and
+* gives every data writer a reliable ``max_blocking_time`` of 5 s instead of Fast DDS's 100 ms: a reliable
+  keep-all writer (every lockstep stream, :data:`skewwind_ros.msgs.qos.LOCKSTEP`) whose history is full
+  because a reader has not acknowledged yet *waits* in ``publish`` for that long before Fast DDS refuses
+  the sample (``RCLError: cannot publish data``). 100 ms is shorter than the CPU stalls of a busy shared
+  machine (BENCHMARKS.md, ``## twin``), so a recorder that was merely descheduled made the twin's nodes fail
+  at 50x-100x; now it slows them down, which is what keep-all promises. Keep-last writers never block (they
+  drop their oldest sample), so live mode is unchanged;
 * sets ``FASTDDS_DEFAULT_PROFILES_FILE`` to it and ``ROS_AUTOMATIC_DISCOVERY_RANGE=SYSTEM_DEFAULT`` (the range
   in which the rmw leaves the profile as it is).
 
@@ -35,7 +42,9 @@ import stat
 import tempfile
 
 #: Fast DDS XML: default participant profile on shared memory and loopback UDPv4 (maxInitialPeersRange 32
-#: and the unicast-only discovery locators as rmw_fastrtps sets them for LOCALHOST)
+#: and the unicast-only discovery locators as rmw_fastrtps sets them for LOCALHOST); default data writer
+#: profile with a 5 s reliable ``max_blocking_time`` (rmw_fastrtps starts every writer's QoS from it and sets
+#: only the ROS QoS policies on top)
 PROFILE_XML = """\
 <?xml version="1.0" encoding="UTF-8"?>
 <!-- skewwind_ros nodes/dds_profile.py: DDS on loopback only (ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST) -->
@@ -66,6 +75,13 @@ PROFILE_XML = """\
         <useBuiltinTransports>false</useBuiltinTransports>
       </rtps>
     </participant>
+    <data_writer profile_name="skewwind_writer" is_default_profile="true">
+      <qos>
+        <reliability>
+          <max_blocking_time><sec>5</sec><nanosec>0</nanosec></max_blocking_time>
+        </reliability>
+      </qos>
+    </data_writer>
   </profiles>
 </dds>
 """
