@@ -386,7 +386,7 @@ def _lockstep_once(tmp: Path, env: dict, cfg_path: Path, sim_s: float, block: in
             return True
         mine = [t for t, _ in node.get_topic_names_and_types() if t.startswith(NAMESPACE)
                 and node.count_publishers(t) > 0]
-        subscribed = [t for t in mine if any(i.node_name == "recorder"
+        subscribed = [t for t in mine if any(i.node_name.startswith("recorder")
                                               for i in node.get_subscriptions_info_by_topic(t))]
         return len(subscribed) == len(mine) >= n_topics
 

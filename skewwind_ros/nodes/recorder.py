@@ -99,6 +99,10 @@ def _provenance(config: str, seed: int, bridge: str) -> dict[str, str]:
     return prov
 
 
+def _never_called(_msg) -> None:
+    """The callback of the recorder's subscriptions, whose node no executor spins (``Recorder._drain``)."""
+
+
 class Recorder(Node):
     """Record matching topics into a bag (see module docstring)."""
 
@@ -171,6 +175,11 @@ class Recorder(Node):
         # ours to write (tf2_msgs is installed, so /tf_static is a topic of the graph)
         self._tf_parts: dict[str, tuple[bytes, int]] | None = None if tf_static.tf2_msgs_available() else {}
         self._types: dict[str, str] = {}
+        # the subscriptions live on a node of their own that no executor spins: the executor would wake
+        # for every message and take it through a Python callback one at a time (the profile's largest
+        # cost at 100x); the drain timer takes each reader's queue in one loop instead
+        self._readers = rclpy.create_node("recorder_readers", context=self.context,
+                                          start_parameter_services=False, enable_rosout=False)
         self.create_timer(period, self._discover)
         self.create_timer(0.002, self._drain)
         self.create_timer(min(interval, 0.25), self._tick)
@@ -219,17 +228,11 @@ class Recorder(Node):
             cid = self.writer.add_topic(name, typ, qos=offered)
             self._types[name] = typ
             self.counts[name] = 0
-            sub = self.create_subscription(cls, name, self._make_cb(name, cid), qos, raw=True)
+            sub = self._readers.create_subscription(cls, name, _never_called, qos, raw=True)
             self.subs[name] = sub
             self._subs[name] = (sub, cid)
             self.get_logger().info(f"recording {name} [{typ}] ({'reliable' if reliable else 'best effort'}"
                                    f"{', latched' if latched else ''})")
-
-    def _make_cb(self, name: str, cid: int):
-        def cb(data: bytes, info) -> None:  # the executor's path; most messages are taken by _drain
-            self._write(name, cid, data, info)
-
-        return cb
 
     def _note_description(self, data: bytes) -> None:
         """Provenance from the recorded static description: its bridge id, unless set as a parameter."""
@@ -241,26 +244,6 @@ class Recorder(Node):
             return
         if bid:
             self.writer.metadata["bridge_id"] = str(bid)  # in metadata.yaml custom_data at close
-
-    def _write(self, name: str, cid: int, data: bytes, info: dict | None) -> None:
-        if self._sim:
-            t = self._rclock.now().nanoseconds
-        else:
-            t = info["received_timestamp"] if info else time.time_ns()
-        pub = info["source_timestamp"] if info else t
-        last = self._last_t.get(cid, 0)
-        if t < last:  # keep the per-topic order (rmw receive stamps can step back by a few us)
-            t = last
-        self._last_t[cid] = t
-        self.writer.write(cid, data, t, pub)
-        self.counts[name] += 1
-        self.total += 1
-        if name == DESCRIPTION_TOPIC:
-            self._note_description(data)
-        if name in _FRAME_PARTS:
-            self._note_frame(name, data, t)
-        if self.max_messages and self.total >= self.max_messages:
-            self._finish("max_messages reached")
 
     def _note_frame(self, name: str, data: bytes, t: int) -> None:
         """Keep a recorded frame part; write /tf_static once every part is there (see module docstring)."""
@@ -319,7 +302,7 @@ class Recorder(Node):
                         break
                     data, info = r
                     t = now().nanoseconds if sim else info["received_timestamp"]
-                    if t < last:  # log times never step back within a topic (see _write)
+                    if t < last:  # log times never step back within a topic (rmw stamps can, by us)
                         t = last
                     last = t
                     write(cid, data, t, info["source_timestamp"])
@@ -371,6 +354,10 @@ class Recorder(Node):
         for name, n in sorted(self.counts.items()):
             print(f"[recorder]   {name}: {n}", flush=True)
         self.writer = None
+
+    def destroy_node(self) -> None:
+        self._readers.destroy_node()
+        super().destroy_node()
 
 
 def main(argv: list[str] | None = None) -> int:
