@@ -10,9 +10,13 @@ Measured in one run, each against a baseline on the same data:
    ``mcap`` reader, all reading the same file completely;
 3. replay: the ``replay`` node in ``fast`` mode publishing the per-sample topics to a ``recorder`` node
    (messages/s published, and whether the recorder received every one);
-4. record at 50x real time: a publisher process emitting the twin's topics at 50 times their real-time
-   rates (raw CDR, stamps patched per message) while the ``recorder`` node records; zero loss is checked per
-   topic by counting distinct stamps.
+4. record at 50x and 100x real time: a publisher process emitting the twin's topics at 50 / 100 times their
+   real-time rates (raw CDR, stamps patched per message) while the ``recorder`` node records; zero loss is
+   checked per topic by counting distinct stamps against the publisher's count;
+5. the lockstep twin (``bench twin``'s four node processes, linear, block 100, per-sample topics) without and
+   with a ``recorder`` of every twin topic beside it, interleaved, median of ``--runs``: the real-time
+   factors and their ratio, and each recorded run's loss against the steps the twin published
+   (``--lockstep-only`` runs just this).
 
 The machine is shared (2 cores, other engineers' jobs): absolute numbers are noisy, ratios less so.
 """

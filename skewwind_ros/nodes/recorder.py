@@ -2,8 +2,10 @@
 
 Topics and their types are discovered from the ROS graph every ``discovery_period_s``; each matching topic
 gets a *raw* subscription (CDR bytes straight into the bag, no deserialization), with the reliability and
-durability its publishers offer (reliable and transient-local when all of them are, as rosbag2 does) and a
-deep ``qos_depth`` keep-last queue, so a reliable publisher is never outrun. The publishers' offered QoS
+durability its publishers offer (reliable and transient-local when all of them are, as rosbag2 does);
+reliable volatile topics get a keep-all reader, so a reliable publisher is slowed down, never outrun. The
+subscriptions are on a node of their own that no executor spins: a 2 ms timer drains every reader's queue
+in one loop (no executor wake-up and no Python callback per message). The publishers' offered QoS
 profiles go into the channel metadata. Messages are appended to the open chunk in memory; a chunk goes to
 disk when it is ``chunk_size_bytes`` large or ``chunk_interval_s`` old (timer), which bounds what a
 ``kill -9`` can lose (``skewwind repair`` recovers the rest). The bag's flush log (``flush_log.jsonl``,
