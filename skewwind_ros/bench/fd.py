@@ -17,14 +17,12 @@ from __future__ import annotations
 
 import argparse
 import os
-from pathlib import Path
-import re
-import subprocess
 import sys
 import time
 
 import numpy as np
 
+from skewwind_ros.bench._process import whole_process
 from skewwind_ros.bench.structure import _saa_factory, _wind_matrices
 from skewwind_ros.structure import buffeting_response_fd, load_bridge, modal_aero_matrices, modal_model
 from skewwind_ros.structure.grid import POINTS_PER_PEAK, response_grid
@@ -59,20 +57,8 @@ def process_run() -> int:
 
 def _whole_process() -> tuple[float, float, float] | None:
     """(wall [s], CPU user+sys [s], peak RSS [MiB]) of ``process_run`` in a fresh interpreter, or None."""
-    if not Path("/usr/bin/time").exists():
-        return None
     env = dict(os.environ, OPENBLAS_NUM_THREADS=os.environ.get("OPENBLAS_NUM_THREADS", "1"))
-    p = subprocess.run(["/usr/bin/time", "-v", sys.executable, "-m", "skewwind_ros.bench.fd", "--process"],
-                       capture_output=True, text=True, env=env, timeout=600)
-    if p.returncode != 0:
-        print(p.stdout + p.stderr)
-        return None
-    e = p.stderr
-    m = re.search(r"Elapsed \(wall clock\) time.*: (?:(\d+):)?(\d+):([\d.]+)", e)
-    wall = (float(m.group(1) or 0) * 3600 + float(m.group(2)) * 60 + float(m.group(3))) if m else float("nan")
-    cpu = sum(float(x) for x in re.findall(r"(?:User|System) time \(seconds\): ([\d.]+)", e))
-    rss = float(re.search(r"Maximum resident set size \(kbytes\): (\d+)", e).group(1)) / 1024
-    return wall, cpu, rss
+    return whole_process(["skewwind_ros.bench.fd", "--process"], env)
 
 
 def main(argv: list[str] | None = None) -> int:
