@@ -7,6 +7,7 @@ import argparse
 from collections.abc import Callable
 import math
 import os
+import re
 import sys
 
 from skewwind_ros.configkit import ArgumentParser, ConfigError
@@ -48,6 +49,16 @@ finite_float = number(float)
 positive_int = number(int, ge=1)
 nonneg_int = number(int, ge=0)
 probability = number(float, ge=0, le=1)
+
+
+def regex(text: str) -> str:
+    """argparse type: a regular expression (``re`` syntax, as rosbag2's ``--regex``), refused if it does
+    not compile."""
+    try:
+        re.compile(text)
+    except re.error as exc:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a regular expression ({exc})") from None
+    return text
 
 
 def debug_enabled() -> bool:

@@ -11,7 +11,7 @@ from __future__ import annotations
 import argparse
 import re
 
-from skewwind_ros.cli._args import Parser, nonneg_float, nonneg_int, number, positive_float
+from skewwind_ros.cli._args import Parser, nonneg_float, nonneg_int, number, positive_float, regex
 from skewwind_ros.nodes.recorder import main as node_main
 
 #: never recorded unless asked for by name (as the recorder node's default exclude_regex)
@@ -50,14 +50,6 @@ def ros_params(args: argparse.Namespace) -> list[str]:
     return p
 
 
-def _regex(text: str) -> str:
-    try:
-        re.compile(text)
-    except re.error as exc:
-        raise argparse.ArgumentTypeError(f"{text!r} is not a regular expression ({exc})") from None
-    return text
-
-
 def main(argv: list[str] | None = None) -> int:
     ap = Parser(prog="skewwind record", description=__doc__.split("\n", 1)[0])
     ap.add_argument("topics", nargs="*", help="exact topic names (none and no --regex: every topic)")
@@ -65,8 +57,8 @@ def main(argv: list[str] | None = None) -> int:
                     help="exact topic names (rosbag2's --topics; same as the positional names)")
     ap.add_argument("-a", "--all", "--all-topics", dest="all", action="store_true",
                     help="every topic (rosbag2's -a/--all; also what no names and no regex mean)")
-    ap.add_argument("-e", "--regex", type=_regex, help="also record topics matching this regex")
-    ap.add_argument("--exclude-regex", type=_regex,
+    ap.add_argument("-e", "--regex", type=regex, help="also record topics matching this regex")
+    ap.add_argument("--exclude-regex", type=regex,
                     help="never record topics matching this regex (on top of /rosout, /parameter_events)")
     ap.add_argument("--exclude-topics", nargs="+", metavar="TOPIC", help="never record these topics")
     ap.add_argument("-o", "--output", help="bag folder to create (default skewwind_<UTC time>)")

@@ -12,7 +12,7 @@ from __future__ import annotations
 import argparse
 import re
 
-from skewwind_ros.cli._args import Parser, nonneg_float, positive_float
+from skewwind_ros.cli._args import Parser, nonneg_float, positive_float, regex
 from skewwind_ros.nodes.replay import main as node_main
 
 #: rosbag2's --clock without a value [Hz]
@@ -45,14 +45,6 @@ def ros_args(args: argparse.Namespace) -> list[str]:
     return ["--ros-args", *sum((["-p", x] for x in p), [])]
 
 
-def _regex(text: str) -> str:
-    try:
-        re.compile(text)
-    except re.error as exc:
-        raise argparse.ArgumentTypeError(f"{text!r} is not a regular expression ({exc})") from None
-    return text
-
-
 def main(argv: list[str] | None = None) -> int:
     ap = Parser(prog="skewwind replay", description=__doc__.split("\n", 1)[0])
     ap.add_argument("bag", help="bag folder or .mcap file")
@@ -71,8 +63,8 @@ def main(argv: list[str] | None = None) -> int:
                     metavar="HZ", help=f"publish /clock from bag time, about HZ per second (default "
                     f"{CLOCK_DEFAULT_HZ:g} Hz); off unless given, as in rosbag2")
     ap.add_argument("--topics", nargs="*", help="exact topics to replay")
-    ap.add_argument("-e", "--regex", type=_regex, help="replay topics matching this regex")
-    ap.add_argument("--exclude-regex", type=_regex, help="never replay topics matching this regex")
+    ap.add_argument("-e", "--regex", type=regex, help="replay topics matching this regex")
+    ap.add_argument("--exclude-regex", type=regex, help="never replay topics matching this regex")
     ap.add_argument("--exclude-topics", nargs="+", metavar="TOPIC", help="never replay these topics")
     ap.add_argument("-m", "--remap", nargs="*", help="'/from:=/to' entries")
     ap.add_argument("--block-s", type=positive_float, default=0.5,
