@@ -342,7 +342,7 @@ _PER_SAMPLE = re.compile(f"^{NAMESPACE}(anemometer/(?!batch$)|predicted/(acceler
 
 
 def _lockstep_once(tmp: Path, env: dict, cfg_path: Path, sim_s: float, block: int, decimation: int,
-                   record: bool, k: int) -> dict:
+                   record: bool, k: int, compression: str = "zstd") -> dict:
     """One lockstep run of the twin's four node processes (``bench twin``'s pipeline, per-sample topics at
     every ``decimation``-th sample), with or without a ``recorder`` of every twin topic beside it.
 
@@ -370,7 +370,7 @@ def _lockstep_once(tmp: Path, env: dict, cfg_path: Path, sim_s: float, block: in
     rec = None
     if record:
         with open(rec_log, "w") as fh:
-            rec = _recorder(env, out, f"^{NAMESPACE}|^{CLOCK_TOPIC}$", compression="zstd", log=fh)
+            rec = _recorder(env, out, f"^{NAMESPACE}|^{CLOCK_TOPIC}$", compression=compression, log=fh)
     sup = Supervisor(config_from_dict(spec, bt.ROOT), env=env, echo=None)
     restore_env = apply_ros_environment(env)
     ctx = rclpy.Context()
@@ -446,8 +446,8 @@ def _lockstep_once(tmp: Path, env: dict, cfg_path: Path, sim_s: float, block: in
     return res
 
 
-def bench_lockstep_record(tmp: Path, sim_s: float, runs: int, block: int = 100,
-                          decimation: int = 5) -> dict[str, float]:
+def bench_lockstep_record(tmp: Path, sim_s: float, runs: int, block: int = 100, decimation: int = 5,
+                          compression: str = "zstd") -> dict[str, float]:
     """The twin's lockstep (four node processes, ``bench twin``'s linear pipeline with per-sample topics)
     without and with a ``recorder`` of every twin topic beside it, interleaved ``runs`` times; medians of
     the real-time factors, their ratio, and the loss of every recorded run."""
@@ -459,7 +459,7 @@ def bench_lockstep_record(tmp: Path, sim_s: float, runs: int, block: int = 100,
     bare, rec, losses = [], [], []
     for k in range(runs):
         bare.append(_lockstep_once(tmp, env, cfg, sim_s, block, decimation, False, k)["rtf"])
-        r = _lockstep_once(tmp, env, cfg, sim_s, block, decimation, True, k)
+        r = _lockstep_once(tmp, env, cfg, sim_s, block, decimation, True, k, compression)
         rec.append(min(r["rtf"], r.get("rtf_bag", 0.0)))  # the twin's pace or the recording's, the slower
         losses.append(r)
         print(f"  run {k + 1}: lockstep alone {bare[-1]:.0f}x; with recorder: lockstep {r['rtf']:.0f}x, "
@@ -470,7 +470,8 @@ def bench_lockstep_record(tmp: Path, sim_s: float, runs: int, block: int = 100,
     mb, mr = float(np.median(bare)), float(np.median(rec))
     lost = sum(sum(r["lost"].values()) for r in losses)
     print(f"lockstep linear, block {block}, per-sample topics every {decimation} sample(s), {sim_s:g} s "
-          f"simulated, median of {runs}: alone {mb:.0f}x, with recorder {mr:.0f}x real time (ratio "
+          f"simulated, recorder compression {compression}"
+          f", median of {runs}: alone {mb:.0f}x, with recorder {mr:.0f}x real time (ratio "
           f"{mr / mb:.2f}); lost {lost} of {sum(r['samples'] for r in losses)} samples; every bag intact: "
           f"{all(r['intact'] for r in losses)}")
     return {"rtf_bare": mb, "rtf_rec": mr, "lost": lost, "intact": all(r["intact"] for r in losses)}
@@ -515,6 +516,8 @@ def main(argv: list[str] | None = None) -> int:
                     help="only the lockstep twin without / with a recorder (the issue-16 row)")
     ap.add_argument("--lockstep-s", type=float, default=600.0, help="simulated seconds per lockstep run")
     ap.add_argument("--runs", type=int, default=3, help="lockstep runs (without and with the recorder)")
+    ap.add_argument("--compression", choices=("zstd", "lz4", "none"), default="zstd",
+                    help="the lockstep recorder's chunk compression (default zstd, the recorder's default)")
     args = ap.parse_args(argv)
     tmp = Path(tempfile.mkdtemp(prefix="skewwind_bench_bag_"))
     try:
@@ -536,7 +539,8 @@ def main(argv: list[str] | None = None) -> int:
                 print(f"target: recorder takes everything a publisher sends at {speed:g}x with zero loss: "
                       f"{'met' if met else 'NOT met'} (the publisher reached {rr['rtf']:.0f}x)")
         if not args.skip_ros or args.lockstep_only:
-            rl = bench_lockstep_record(tmp, 120.0 if args.quick else args.lockstep_s, args.runs)
+            rl = bench_lockstep_record(tmp, 120.0 if args.quick else args.lockstep_s, args.runs,
+                                       compression=args.compression)
             met = rl["lost"] == 0 and rl["intact"] and rl["rtf_rec"] >= 100.0
             print(f"target: the lockstep twin with a recorder beside it >= 100x real time, 0 lost: "
                   f"{'met' if met else 'NOT met'} ({rl['rtf_rec']:.0f}x, {rl['lost']} lost)")
