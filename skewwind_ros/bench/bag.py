@@ -37,11 +37,14 @@ import time
 
 from mcap.reader import make_reader
 import numpy as np
+import rclpy
+from rclpy.executors import SingleThreadedExecutor
 from rclpy.serialization import deserialize_message, serialize_message
 
 from skewwind_ros import msgs
 from skewwind_ros.bag.reader import BagReader
 from skewwind_ros.bag.writer import BagWriter
+from skewwind_ros.bench import twin as bt
 from skewwind_ros.contract import (
     BATCH_TOPIC,
     CLOCK_TOPIC,
@@ -53,8 +56,10 @@ from skewwind_ros.contract import (
     WIND_TOPIC,
     sensor_topic,
 )
-from skewwind_ros.msgs import PointCloud2
-from skewwind_ros.nodes.rosenv import process_domain_lease
+from skewwind_ros.msgs import PointCloud2, qos
+from skewwind_ros.nodes.lockstep import Readiness
+from skewwind_ros.nodes.rosenv import apply_ros_environment, process_domain_lease
+from skewwind_ros.nodes.supervisor import Supervisor, config_from_dict
 
 N_ANEM, N_ACC, N_GNSS, N_ELEM, N_NODES, BLOCK, FS = 3, 10, 3, 200, 201, 20, 20.0
 TABLES = {  # topic -> (rows, items, fields) of the default bridge, one message per block
@@ -351,15 +356,6 @@ def _lockstep_once(tmp: Path, env: dict, cfg_path: Path, sim_s: float, block: in
     real-time factor and, with the recorder, the per-topic loss against what the twin published: every
     table topic's rows add up to the run's steps, every per-sample topic has ``steps / decimation``
     distinct stamps."""
-    import rclpy  # lazy: only the ROS parts of the benchmark need it
-    from rclpy.executors import SingleThreadedExecutor
-
-    from skewwind_ros.bench import twin as bt
-    from skewwind_ros.msgs import qos
-    from skewwind_ros.nodes.lockstep import Readiness
-    from skewwind_ros.nodes.rosenv import apply_ros_environment
-    from skewwind_ros.nodes.supervisor import Supervisor, config_from_dict
-
     n_total = int(round(sim_s * FS))
     spec = bt._pipeline_spec(cfg_path, "lockstep", sim_s, "linear", block, True, tmp, False, False)
     for nd in spec["nodes"]:
@@ -415,8 +411,15 @@ def _lockstep_once(tmp: Path, env: dict, cfg_path: Path, sim_s: float, block: in
     if rows < n_total or len(arrivals) < 2:
         raise RuntimeError(f"lockstep: only {rows}/{n_total} steps arrived")
     res = {"rtf": (rows - arrivals[0][1]) / FS / (arrivals[-1][0] - arrivals[0][0])}
-    if rec is None:
-        return res
+    if rec is not None:
+        res.update(_recorded_loss(out, n_total, block, decimation))
+    return res
+
+
+def _recorded_loss(out: Path, n_total: int, block: int, decimation: int) -> dict:
+    """What the recorder's bag ``out`` holds against what the twin published in ``n_total`` steps: the lost
+    rows/stamps per topic, the recording's own pace (``rtf_bag``) and the bag's own loss account."""
+    res: dict = {}
     r = BagReader(out)
     stamps: dict[str, set] = {}
     rows_of: dict[str, int] = {}
@@ -451,7 +454,6 @@ def bench_lockstep_record(tmp: Path, sim_s: float, runs: int, block: int = 100, 
     """The twin's lockstep (four node processes, ``bench twin``'s linear pipeline with per-sample topics)
     without and with a ``recorder`` of every twin topic beside it, interleaved ``runs`` times; medians of
     the real-time factors, their ratio, and the loss of every recorded run."""
-    from skewwind_ros.bench import twin as bt  # lazy: imports rclpy
 
     env = _env()
     env["OPENBLAS_NUM_THREADS"] = "1"

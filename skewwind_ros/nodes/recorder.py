@@ -164,6 +164,22 @@ class Recorder(Node):
                              "another output or set overwrite:=true (skewwind record --overwrite)") from exc
         except OSError as exc:
             raise ValueError(f"recorder: parameter 'output': {exc}") from exc
+        self._init_state()
+        # the subscriptions live on a node of their own that no executor spins: the executor would wake
+        # for every message and take it through a Python callback one at a time (the profile's largest
+        # cost at 100x); the drain timer takes each reader's queue in one loop instead
+        self._readers = rclpy.create_node("recorder_readers", context=self.context,
+                                          start_parameter_services=False, enable_rosout=False)
+        self.create_timer(period, self._discover)
+        self.create_timer(0.002, self._drain)
+        self.create_timer(min(interval, 0.25), self._tick)
+        self.create_timer(1.0, self._report)
+        self.get_logger().info(f"recording to {self.writer.path} (topics {self.topic_names or '-'}, regex "
+                               f"{self.regex or '-'})")
+        self._discover()
+
+    def _init_state(self) -> None:
+        """Health, subscriptions and the counters of what was recorded (empty at start)."""
         self.health = Health(self)
         self.subs: dict[str, object] = {}
         self._subs: dict[str, tuple[object, int]] = {}
@@ -178,18 +194,6 @@ class Recorder(Node):
         # ours to write (tf2_msgs is installed, so /tf_static is a topic of the graph)
         self._tf_parts: dict[str, tuple[bytes, int]] | None = None if tf_static.tf2_msgs_available() else {}
         self._types: dict[str, str] = {}
-        # the subscriptions live on a node of their own that no executor spins: the executor would wake
-        # for every message and take it through a Python callback one at a time (the profile's largest
-        # cost at 100x); the drain timer takes each reader's queue in one loop instead
-        self._readers = rclpy.create_node("recorder_readers", context=self.context,
-                                          start_parameter_services=False, enable_rosout=False)
-        self.create_timer(period, self._discover)
-        self.create_timer(0.002, self._drain)
-        self.create_timer(min(interval, 0.25), self._tick)
-        self.create_timer(1.0, self._report)
-        self.get_logger().info(f"recording to {self.writer.path} (topics {self.topic_names or '-'}, regex "
-                               f"{self.regex or '-'})")
-        self._discover()
 
     # ----------------------------------------------------------------------------------------------
     def _wanted(self, name: str) -> bool:
