@@ -37,8 +37,6 @@ import time
 
 from mcap.reader import make_reader
 import numpy as np
-import rclpy
-from rclpy.executors import SingleThreadedExecutor
 from rclpy.serialization import deserialize_message, serialize_message
 
 from skewwind_ros import msgs
@@ -58,7 +56,7 @@ from skewwind_ros.contract import (
 )
 from skewwind_ros.msgs import PointCloud2, qos
 from skewwind_ros.nodes.lockstep import Readiness
-from skewwind_ros.nodes.rosenv import apply_ros_environment, process_domain_lease
+from skewwind_ros.nodes.rosenv import process_domain_lease
 from skewwind_ros.nodes.supervisor import Supervisor, config_from_dict
 
 N_ANEM, N_ACC, N_GNSS, N_ELEM, N_NODES, BLOCK, FS = 3, 10, 3, 200, 201, 20, 20.0
@@ -368,43 +366,36 @@ def _lockstep_once(tmp: Path, env: dict, cfg_path: Path, sim_s: float, block: in
         with open(rec_log, "w") as fh:
             rec = _recorder(env, out, f"^{NAMESPACE}|^{CLOCK_TOPIC}$", compression=compression, log=fh)
     sup = Supervisor(config_from_dict(spec, bt.ROOT), env=env, echo=None)
-    restore_env = apply_ros_environment(env)
-    ctx = rclpy.Context()
-    rclpy.init(context=ctx)
-    node = rclpy.create_node("bench", context=ctx)
-    ex = SingleThreadedExecutor(context=ctx)
-    ex.add_node(node)
     arrivals: list[tuple[float, int]] = []
-    sub = node.create_subscription(PointCloud2, SENSORS_TOPIC,
-                                   lambda m: arrivals.append((time.time(), m.height)), qos.LOCKSTEP)
     n_topics = len(_LOCKSTEP_TABLES) + N_ANEM + N_ACC + N_GNSS
-
-    def recorder_has_everything() -> bool:
-        if sub.get_publisher_count() < 1:
-            return False
-        if rec is None:
-            return True
-        mine = [t for t, _ in node.get_topic_names_and_types() if t.startswith(NAMESPACE)
-                and node.count_publishers(t) > 0]
-        subscribed = [t for t in mine if any(i.node_name.startswith("recorder")
-                                              for i in node.get_subscriptions_info_by_topic(t))]
-        return len(subscribed) == len(mine) >= n_topics
-
-    Readiness(node, recorder_has_everything)
-    sup.start()
     try:
-        deadline = time.monotonic() + 600.0
-        while time.monotonic() < deadline and sum(a[1] for a in arrivals) < n_total:
-            ex.spin_once(timeout_sec=0.01)
-            sup.poll()
-        if rec is not None:  # the twin is done; its writers stay until the recorder has it all
-            _wait_recorder_quiet(rec_log)
+        with bt.bench_node(env) as (node, ex):
+            sub = node.create_subscription(PointCloud2, SENSORS_TOPIC,
+                                           lambda m: arrivals.append((time.time(), m.height)), qos.LOCKSTEP)
+
+            def recorder_has_everything() -> bool:
+                if sub.get_publisher_count() < 1:
+                    return False
+                if rec is None:
+                    return True
+                mine = [t for t, _ in node.get_topic_names_and_types() if t.startswith(NAMESPACE)
+                        and node.count_publishers(t) > 0]
+                subscribed = [t for t in mine if any(i.node_name.startswith("recorder")
+                                                      for i in node.get_subscriptions_info_by_topic(t))]
+                return len(subscribed) == len(mine) >= n_topics
+
+            Readiness(node, recorder_has_everything)
+            sup.start()
+            try:
+                deadline = time.monotonic() + 600.0
+                while time.monotonic() < deadline and sum(a[1] for a in arrivals) < n_total:
+                    ex.spin_once(timeout_sec=0.01)
+                    sup.poll()
+                if rec is not None:  # the twin is done; its writers stay until the recorder has it all
+                    _wait_recorder_quiet(rec_log)
+            finally:
+                sup.stop()
     finally:
-        sup.stop()
-        ex.remove_node(node)
-        node.destroy_node()
-        rclpy.shutdown(context=ctx)
-        restore_env()
         if rec is not None:
             _stop(rec)
     rows = sum(a[1] for a in arrivals)

@@ -21,6 +21,8 @@ os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 os.environ.setdefault("OMP_NUM_THREADS", "1")
 
 import argparse  # noqa: E402
+from collections.abc import Iterator
+from contextlib import contextmanager
 from pathlib import Path  # noqa: E402
 import subprocess
 import sys  # noqa: E402
@@ -31,6 +33,7 @@ import time  # noqa: E402
 import numpy as np  # noqa: E402
 import rclpy
 from rclpy.executors import SingleThreadedExecutor
+from rclpy.node import Node
 import yaml  # noqa: E402
 
 from skewwind_ros import msgs
@@ -170,6 +173,25 @@ def _pipeline_result(mode: str, arrivals: list[tuple[float, int, int]], n_total:
     return latency_stats(a[:, 0], a[:, 1], mon)
 
 
+@contextmanager
+def bench_node(env: dict) -> Iterator[tuple[Node, SingleThreadedExecutor]]:
+    """The benchmark's own ROS node ("bench") and its executor in a context of their own, with ``env``'s
+    ROS environment (domain, discovery) applied while it lives; everything torn down on exit."""
+    restore_env = apply_ros_environment(env)
+    ctx = rclpy.Context()
+    rclpy.init(context=ctx)
+    node = rclpy.create_node("bench", context=ctx)
+    ex = SingleThreadedExecutor(context=ctx)
+    ex.add_node(node)
+    try:
+        yield node, ex
+    finally:
+        ex.remove_node(node)
+        node.destroy_node()
+        rclpy.shutdown(context=ctx)
+        restore_env()
+
+
 def _pipeline(cfg_path: Path, env: dict, mode: str, sim_s: float, aero_mode: str, block: int,
               per_sample: bool, tmp: Path, live_s: float = 0.0, composed: bool = False,
               pin_chain: bool = False) -> dict:
@@ -177,42 +199,32 @@ def _pipeline(cfg_path: Path, env: dict, mode: str, sim_s: float, aero_mode: str
     n_total = int(round(sim_s / cfg.dt))
     spec = _pipeline_spec(cfg_path, mode, sim_s, aero_mode, block, per_sample, tmp, composed, pin_chain)
     sup = Supervisor(config_from_dict(spec, ROOT), env=env, echo=None)
-    restore_env = apply_ros_environment(env)
-    ctx = rclpy.Context()
-    rclpy.init(context=ctx)
-    node = rclpy.create_node("bench", context=ctx)
-    ex = SingleThreadedExecutor(context=ctx)
-    ex.add_node(node)
     arrivals: list[tuple[float, int, int]] = []  # (wall receive time, first stamp ns, rows)
 
     def on(m):
         arrivals.append((time.time(), msgs.ns_from_stamp(m.header.stamp), m.height))
 
-    q = qos.LOCKSTEP if mode == "lockstep" else qos.RELIABLE
-    sub = node.create_subscription(PointCloud2, SENSORS_TOPIC, on, q)
-    Readiness(node, lambda: sub.get_publisher_count() >= 1)
-
     mon = StallMonitor()
-    sup.start()
-    stop = threading.Event()
-    try:
-        mon.__enter__()
-        t0 = time.monotonic()
-        deadline = t0 + (600.0 if mode == "lockstep" else 120.0 + live_s)
-        while time.monotonic() < deadline and not stop.is_set():
-            ex.spin_once(timeout_sec=0.01)
-            sup.poll()
-            if mode == "lockstep" and sum(a[2] for a in arrivals) >= n_total:
-                break
-            if mode == "live" and arrivals and arrivals[-1][0] - arrivals[0][0] >= live_s:
-                break
-    finally:
-        mon.__exit__()
-        sup.stop()
-        ex.remove_node(node)
-        node.destroy_node()
-        rclpy.shutdown(context=ctx)
-        restore_env()
+    with bench_node(env) as (node, ex):
+        q = qos.LOCKSTEP if mode == "lockstep" else qos.RELIABLE
+        sub = node.create_subscription(PointCloud2, SENSORS_TOPIC, on, q)
+        Readiness(node, lambda: sub.get_publisher_count() >= 1)
+        sup.start()
+        stop = threading.Event()
+        try:
+            mon.__enter__()
+            t0 = time.monotonic()
+            deadline = t0 + (600.0 if mode == "lockstep" else 120.0 + live_s)
+            while time.monotonic() < deadline and not stop.is_set():
+                ex.spin_once(timeout_sec=0.01)
+                sup.poll()
+                if mode == "lockstep" and sum(a[2] for a in arrivals) >= n_total:
+                    break
+                if mode == "live" and arrivals and arrivals[-1][0] - arrivals[0][0] >= live_s:
+                    break
+        finally:
+            mon.__exit__()
+            sup.stop()
     return _pipeline_result(mode, arrivals, n_total, cfg.dt, mon)
 
 
