@@ -57,7 +57,10 @@ def _run_pipeline(ros_env, tmp_path, cfg_path, n_total, aero_mode, composed=Fals
         Readiness(node, lambda: all(s.get_publisher_count() >= 1 for s in subs[:3]))
         ok = spin_until(ex, lambda: sum(v.shape[0] for v in got["sensors"].values()) >= n_total, 120.0)
         every = node_defaults("structure")["per_sample_decimation"]
-        spin_until(ex, lambda: len(got["imu"]) >= n_total // every and len(got["desc"]) > 0, 5.0)
+        # the Imu topic, the description and the flutter statuses (one per simulated second, from the
+        # monitor's background solver: under load they may trail the last prediction table), by count
+        spin_until(ex, lambda: len(got["imu"]) >= n_total // every and len(got["desc"]) > 0
+                   and len(got["flutter"]) >= n_total // 20, 60.0)
         assert ok, "pipeline did not deliver all steps:\n" + log.getvalue()[-4000:]
     return got
 
