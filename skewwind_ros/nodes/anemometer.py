@@ -11,7 +11,8 @@ Sources (parameter ``source``):
 
 Clock modes: in ``lockstep`` this node is the clock master (publishes /clock, releases ``block_size``
 samples per message, waits for the structure's completion, docs/twin.md); in ``live`` it publishes one sample
-per ``dt`` of wall time, stamped on a step grid ``t_0 + k dt`` of the wall clock (``t_0``: its first tick;
+per ``dt`` of wall time, stamped on the step grid ``k dt`` of the wall clock and released just after that
+instant (never stamped ahead of the wall clock; the sample timer is re-armed when it drifts off the grid);
 a late timer releases the steps it missed together; one later by more than 1 s skips them, named as a gap on
 item ``live``). Measured source
 in lockstep: a block is released once every anemometer has a sample at or after the block's last step
@@ -51,6 +52,10 @@ from skewwind_ros.twin.wind_stage import ConditionalField
 
 #: live mode: a sample timer later than this many steps skips them (a gap) instead of releasing them at once
 LIVE_CATCHUP_STEPS = 20
+#: live mode: the sample timer ticks this long after each grid instant k dt [ns], and is re-armed after this
+#: many consecutive ticks more than dt/4 behind it
+LIVE_ARM_MARGIN_NS = 300_000
+LIVE_REARM_TICKS = 5
 
 
 class AnemometerNode(TwinNode):
@@ -75,15 +80,16 @@ class AnemometerNode(TwinNode):
         else:
             self._measured_inputs(p)
         self.step = 0  # next step index to release (lockstep) / steps released (live)
-        self._k_next: int | None = None  # live: next step of the wall-clock grid to release
-        self._t_grid0 = 0                # live: wall time of step 0 of that grid [ns]
+        self._k_next: int | None = None  # live: next step of the wall-clock grid k dt to release
+        self._late_ticks = 0             # live: consecutive ticks more than dt/4 behind their grid instant
+        self._tick_timer = None
         self.steady = Clock(clock_type=ClockType.STEADY_TIME)
         if self.mode == "lockstep":
             self._lockstep_master()
         else:
             if self.source == "simulated":
                 self.wind.start_prefetch()  # segment hops off the sample timer's thread
-            self.create_timer(self.cfg.dt, self._live_tick, clock=self.steady)
+            self._arm()
         self.health.ok("source", f"{self.source}, {len(self.ids)} anemometers, {self.layout.n_elements} "
                        f"elements, block {self.block}")
 
@@ -222,17 +228,41 @@ class AnemometerNode(TwinNode):
         self.wind.stop_prefetch()
 
     # ---------------------------------------------------------------- live
+    def _arm(self) -> None:
+        """Live: start the sample timer just after the next instant of the wall-clock step grid ``k dt``.
+
+        A sample is stamped with its grid instant and released at the first tick at or after it, so a stamp
+        is never ahead of the wall clock, and its age at release is the timer's phase behind the grid (kept
+        near ``LIVE_ARM_MARGIN_NS`` by re-arming when the steady and the wall clock drift apart). Stamps on
+        whole multiples of ``dt`` also keep the stages' nearest-step index exact.
+        """
+        if self._tick_timer is not None:
+            self.destroy_timer(self._tick_timer)
+        now = self.get_clock().now().nanoseconds
+        delay_ns = (-now) % self.dt_ns + LIVE_ARM_MARGIN_NS
+        armer = None
+
+        def start() -> None:
+            self.destroy_timer(armer)
+            self._tick_timer = self.create_timer(self.cfg.dt, self._live_tick, clock=self.steady)
+            self._live_tick()
+
+        armer = self._tick_timer = self.create_timer(delay_ns * 1e-9, start, clock=self.steady)
+
     def _live_tick(self) -> None:
         if self.n_total and self.step >= self.n_total:
             if self.exit_when_done:
                 self.finish(0)
             return
         now = self.get_clock().now().nanoseconds
-        if self._k_next is None:  # the step grid t0 + k dt, anchored at the first tick (stamp ~ release time)
-            self._t_grid0, self._k_next = now, 0
-        k_now = (now - self._t_grid0 + self.dt_ns // 10) // self.dt_ns  # a tick up to dt/10 early is on time
-        if k_now < self._k_next:  # an early tick: this step is out already
+        k_now = now // self.dt_ns  # the newest grid instant k dt at or before now
+        if self._k_next is None:
+            self._k_next = k_now
+        if k_now < self._k_next:  # an early tick (the clocks drifted): this step is out already
             return
+        # the timer's phase behind the grid drifts with the steady vs wall clock rate: re-arm once it stays
+        # above dt/4 (a single late tick after a stall keeps the timer's schedule and is not counted)
+        self._late_ticks = self._late_ticks + 1 if now - k_now * self.dt_ns > self.dt_ns // 4 else 0
         n = k_now - self._k_next + 1
         if n > LIVE_CATCHUP_STEPS:
             self.health.fault("live", f"sample timer late by {(n - 1) * self.cfg.dt:.2f} s: {n - 1} steps "
@@ -242,9 +272,12 @@ class AnemometerNode(TwinNode):
             self.health.ok("live", "on time")
         if self.n_total:
             n = min(n, self.n_total - self.step)
-        self._release(n, self._t_grid0 + self._k_next * self.dt_ns)
+        self._release(n, self._k_next * self.dt_ns)
         self._k_next += n
         self.step += n
+        if self._late_ticks >= LIVE_REARM_TICKS:
+            self._late_ticks = 0
+            self._arm()
 
     # ---------------------------------------------------------------- lockstep
     def _measured_covered(self, t_last_ns: int, now: int) -> bool:
