@@ -8,7 +8,9 @@ FD: the default bridge, 100 modes, 3D buffeting (theory ``element_matrices_3d`` 
 ``bjornafjorden_box`` coefficients, U = 30 m/s, wind normal to the chord) plus self-excited K_AE, C_AE
 (eqs. 134-135) with modal coupling, 128 and 1000 frequencies, against a naive dense implementation of eqs.
 136-141 (P_b^G 6N x 3N, S_aa 3N x 3N, S_DeltaDelta 6N x 6N per frequency) in the same run. S_aa: Kaimal-type
-spectra with Davenport coherence generated here (real, u, v, w uncorrelated), identical for both.
+spectra with Davenport coherence generated here (real, u, v, w uncorrelated; a SeparationSpectra: the fast
+FD takes eq. 139 over the girder's distinct separations, the naive baseline its dense blocks), identical for
+both.
 
 The linear grids here compare speed at identical work; they are not converged (sigma_y 1.14 m at 128 linear
 frequencies against the converged 1.968 m): ``skewwind bench fd`` measures the converged grid
@@ -27,7 +29,6 @@ import time
 import tracemalloc
 
 import numpy as np
-from numpy.lib.stride_tricks import sliding_window_view
 
 from skewwind_ros.structure import (
     ModalIntegrator,
@@ -39,6 +40,7 @@ from skewwind_ros.structure import (
     nodal_loads,
 )
 from skewwind_ros.structure.aeroelastic import modal_load_matrix, wind_element_matrices
+from skewwind_ros.structure.separation import SeparationSpectra
 
 U_MEAN = 30.0  # m/s
 BETA_G = 0.0  # rad: global mean-wind yaw (eq. 10): the wind blows along +Y_Gs
@@ -67,38 +69,21 @@ def _wind_matrices(modal):
 
 
 def _saa_factory(br, sigma=(3.0, 2.4, 1.5), Lx=(150.0, 50.0, 15.0), C=(10.0, 6.5, 3.0)):
-    """S_aa(f) blocks (n_f, 3, n_el, n_el): Kaimal-type auto-spectra, Davenport coherence exp(-C f d / U)."""
+    """S_aa(f) of the girder's elements: Kaimal-type auto-spectra, Davenport coherence exp(-C f d / U).
+
+    A :class:`~skewwind_ros.structure.separation.SeparationSpectra` on the ~n_el distinct separations of the
+    uniformly divided girder (rounded to 1 um: the coherence changes by < 1e-9); called, it gives the dense
+    blocks (n_f, 3, n_el, n_el).
+    """
     d = np.linalg.norm(br.mid[:, None, :] - br.mid[None, :, :], axis=-1)
-    # a uniformly divided girder has ~n_el distinct separations: exp on those, then a gather (the set-up
-    # once, not per call; separations rounded to 1 um change the coherence by < 1e-9)
-    du, inv = np.unique(np.round(d, 6), return_inverse=True)
-    n = br.n_el
-    inv = inv.reshape(-1)
-    # equal elements along a circular arc: the separation depends on |i - j| only (Toeplitz); then each
-    # (n, n) block is a strided window of one (2n - 1) vector, copied row by row instead of gathered
-    ij = np.abs(np.arange(n)[:, None] - np.arange(n)[None, :])
-    first = inv[:n]
-    toeplitz = n > 1 and np.array_equal(inv.reshape(n, n), first[ij])
-    buf = {}
+    sig2, Lx, C = np.asarray(sigma, float)[:, None] ** 2, np.asarray(Lx, float)[:, None], np.asarray(C, float)
 
-    def S(f):
-        # one output buffer per chunk size, reused (the FD solver consumes each chunk before asking for the
-        # next; a fresh 30 MB array per chunk costs more in page faults than the spectra themselves)
-        out = buf.get(f.size)
-        if out is None:
-            out = buf[f.size] = np.empty((f.size, 3, n, n))
-        for c in range(3):
-            Sa = sigma[c] ** 2 * 4 * Lx[c] / U_MEAN / (1 + 6 * f * Lx[c] / U_MEAN) ** (5 / 3)
-            coh = np.exp(-(C[c] / U_MEAN) * f[:, None] * du[None]) * Sa[:, None]  # (n_f, n_distinct)
-            if toeplitz:
-                v = coh[:, first]  # (n_f, n): the value at separation |i - j|
-                row = np.concatenate([v[:, :0:-1], v], axis=1)  # (n_f, 2n - 1), row[n - 1 + k] = v[|k|]
-                out[:, c] = sliding_window_view(row, n, axis=1)[:, ::-1]  # [i, j] = row[n - 1 - i + j]
-            else:
-                np.take(coh, inv, axis=1, out=out[:, c].reshape(f.size, -1))
-        return out
+    def values(f, du):
+        Sa = sig2 * 4 * Lx / U_MEAN / (1 + 6 * f[None] * Lx / U_MEAN) ** (5 / 3)  # (3, n_f)
+        coh = np.exp(-(C[:, None, None] / U_MEAN) * f[None, :, None] * du[None, None])  # (3, n_f, n_d)
+        return np.moveaxis(coh * Sa[..., None], 0, 1)  # (n_f, 3, n_d)
 
-    return S
+    return SeparationSpectra.from_separations(d, values)
 
 
 def naive_fd(modal, A_b_Gs, T_GsGw, S_fn, freqs, Kae, Cae):
@@ -146,7 +131,7 @@ def bench_fd(modal, n_freqs: list[int], naive_freqs: int, repeat: int) -> None:
     for nf in n_freqs:
         f = np.linspace(0.001, 0.5, nf)
         rep = repeat if nf <= 128 else max(1, repeat // 2)
-        t_s = _median_time(lambda f=f: S_fn(f[:32]), repeat) * nf / 32
+        t_s = _median_time(lambda f=f: S_fn.class_values(f[:32]), repeat) * nf / 32  # what the FD evaluates
 
         def run(f=f):
             return buffeting_response_fd(modal, A_b, S_fn, f, T_GsGw=T_GsGw, K_ae=Kae, C_ae=Cae,

@@ -32,8 +32,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from skewwind_ros.structure import separation
 from skewwind_ros.structure.aeroelastic import modal_buffeting_matrix
 from skewwind_ros.structure.grid import FrequencyGrid, as_grid, response_grid
+from skewwind_ros.structure.separation import SeparationSpectra
 from skewwind_ros.theory.frames import block6
 
 EULER_GAMMA = 0.5772156649015329
@@ -193,7 +195,9 @@ def buffeting_response_fd(modal, A_b_el, S_aa: np.ndarray | Callable, freqs_hz=N
         (u, v, w uncorrelated, one n_el x n_el block per component; ``(3, n_f, n_el, n_el)``, the layout of
         ``skewwind_ros.wind.coherence.cross_spectral_blocks``, is accepted too) or ``(n_f, 3 n_el, 3 n_el)``
         with index ``3 e + c``; ``S_ij = E[conj(X_i) X_j]``. A callable is evaluated chunk by chunk
-        (bounded memory).
+        (bounded memory). A :class:`~skewwind_ros.structure.separation.SeparationSpectra` (co-spectra that
+        depend on the pair through its separation only) takes eq. 139 as an exact sum over the separation
+        classes when the buffeting matrices are constant and real and that needs fewer flops.
     freqs_hz : (n_f,) increasing frequencies >= 0 [Hz] (trapezoidal rule), or a
         :class:`~skewwind_ros.structure.grid.FrequencyGrid` (its weights; error estimate in
         ``FDResult.convergence``), or None: :func:`~skewwind_ros.structure.grid.response_grid` of ``modal``
@@ -239,6 +243,7 @@ def buffeting_response_fd(modal, A_b_el, S_aa: np.ndarray | Callable, freqs_hz=N
     active = None if Wt_const is None else [c for c in range(3) if np.any(Wt_const[c])]
     if active is not None and len(active) < 3:  # a component that carries no load: no product for it
         Wt_const = Wt_const[active]
+    sep_M = _separation_basis(S_aa, Wt_const, n_el, nm, n_f)
     S_keep = np.empty((n_f, nm, nm), dtype=complex) if keep_spectra else None
     sens_S = None
     if sensors is not None and len(sensors):
@@ -249,11 +254,15 @@ def buffeting_response_fd(modal, A_b_el, S_aa: np.ndarray | Callable, freqs_hz=N
 
     for sl in _chunks(n_f, chunk, S_layout):
         fc = f[sl]
-        S, blocks = _chunk_spectra(S_aa, sl, fc, n_el, S_layout)
-        W = modal_buffeting_matrix(modal, A[sl]) if freq_dep_W else W_const  # ([nc,] nm, n_el, 3)
-        if blocks and active is not None and len(active) < 3:
-            S = S[:, active]
-        SFF = _force_spectra(W, Wt_const, S, blocks, n_el)
+        if sep_M is not None:  # eq. 139 as a sum over separation classes (structure/separation.py)
+            v = S_aa.class_values(fc)
+            SFF = separation.force_spectra(v if len(active) == 3 else v[:, active], sep_M, nm)
+        else:
+            S, blocks = _chunk_spectra(S_aa, sl, fc, n_el, S_layout)
+            W = modal_buffeting_matrix(modal, A[sl]) if freq_dep_W else W_const  # ([nc,] nm, n_el, 3)
+            if blocks and active is not None and len(active) < 3:
+                S = S[:, active]
+            SFF = _force_spectra(W, Wt_const, S, blocks, n_el)
         om = 2 * np.pi * fc
         if coupled:
             Sqq, Re = _coupled_response(modal, K_c, C_c, K_ae, C_ae, hydro, sl, fc, SFF, S_keep is not None)
@@ -371,6 +380,17 @@ def _checked_inputs(modal, A_b_el, freqs_hz, T_GsGw, duration_s, S_layout) -> tu
     return f, A
 
 
+def _separation_basis(S_aa, Wt_const, n_el: int, nm: int, n_f: int) -> np.ndarray | None:
+    """The separation path's modal basis (structure/separation.py) when S_aa is a SeparationSpectra of the
+    girder, the buffeting matrices are constant and real, and it needs fewer flops than the dense blocks;
+    else None (dense blocks)."""
+    if not isinstance(S_aa, SeparationSpectra) or Wt_const is None or np.iscomplexobj(Wt_const):
+        return None
+    if S_aa.n_el != n_el or not separation.pays(S_aa, nm, Wt_const.shape[0], n_f):
+        return None
+    return separation.modal_basis(S_aa, Wt_const)
+
+
 def _chunk_spectra(S_aa, sl: slice, fc: np.ndarray, n_el: int, S_layout: str) -> tuple[np.ndarray, bool]:
     """S_aa at the chunk ``fc``: ``(nc, 3, n_el, n_el)`` blocks (True) or ``(nc, 3 n_el, 3 n_el)`` (False)."""
     nc = fc.size
@@ -434,12 +454,16 @@ def _coupled_response(modal, K0, C0, K_ae, C_ae, hydro: bool, sl: slice, fc: np.
         Sqq = np.conj(H) @ SFF @ np.swapaxes(H, -1, -2)  # eq. 138
         return Sqq, Sqq.real
     # real S_FF: Re(H* S H^T) = Hr S Hr^T + Hi S Hi^T, Im = Hr S Hi^T - Hi S Hr^T (half the flops of complex
-    # products)
-    Hr, Hi = np.ascontiguousarray(H.real), np.ascontiguousarray(H.imag)
-    Y1, Y2 = Hr @ SFF, Hi @ SFF
-    Re = Y1 @ np.swapaxes(Hr, -1, -2) + Y2 @ np.swapaxes(Hi, -1, -2)
-    Sqq = None if not keep else Re + 1j * (Y1 @ np.swapaxes(Hi, -1, -2) - Y2 @ np.swapaxes(Hr, -1, -2))
-    return Sqq, Re
+    # products); Hb = [Hr, Hi] stacked (nc, nm, 2, nm): Y = (Hb S) (nc, nm, 2, nm), Re = [Y1, Y2] [Hr, Hi]^T
+    # in two real products of twice the size instead of four
+    nc = fc.size
+    Hb = np.ascontiguousarray(H.view(float).reshape(nc, nm, nm, 2).transpose(0, 1, 3, 2))
+    Y = (Hb.reshape(nc, 2 * nm, nm) @ SFF).reshape(nc, nm, 2, nm)
+    Re = Y.reshape(nc, nm, 2 * nm) @ np.swapaxes(Hb.reshape(nc, nm, 2 * nm), -1, -2)
+    if not keep:
+        return None, Re
+    Hr, Hi = Hb[:, :, 0], Hb[:, :, 1]
+    return Re + 1j * (Y[:, :, 0] @ np.swapaxes(Hi, -1, -2) - Y[:, :, 1] @ np.swapaxes(Hr, -1, -2)), Re
 
 
 def _sqrt_var(v: np.ndarray, what: str) -> np.ndarray:

@@ -1,4 +1,4 @@
-"""The FD benchmark's S_aa factory (bench/structure.py): its Toeplitz fast path equals the direct formula."""
+"""The FD benchmark's S_aa factory (bench/structure.py): its separation classes equal the direct formula."""
 
 from __future__ import annotations
 
@@ -19,5 +19,6 @@ def test_saa_factory_equals_the_direct_formula_on_the_default_bridge():
         Sa = sigma[c] ** 2 * 4 * Lx[c] / U_MEAN / (1 + 6 * f * Lx[c] / U_MEAN) ** (5 / 3)
         want = Sa[:, None, None] * np.exp(-(C[c] / U_MEAN) * f[:, None, None] * d[None])
         np.testing.assert_allclose(got[:, c], want, rtol=1e-6, atol=0)  # separations rounded to 1 um
-    # a second chunk of the same size reuses the buffer and is still right
-    np.testing.assert_array_equal(S(f), got)
+    # the class values are the same numbers, one per distinct separation
+    assert S.n_classes == br.n_el
+    np.testing.assert_array_equal(S.class_values(f)[:, :, S.classes], got)
