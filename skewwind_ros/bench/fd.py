@@ -2,7 +2,9 @@
 
 Case (the one of ``skewwind bench structure``): the default 5 km bridge, 100 modes, 3D buffeting and
 quasi-steady self-excited K_AE/C_AE from the theory core at U = 30 m/s normal to the chord, Kaimal-type
-spectra with Davenport coherence. Printed in one run:
+spectra with Davenport coherence on the girder's distinct separations (a
+:class:`~skewwind_ros.structure.separation.SeparationSpectra`: eq. 139 as a sum over them). Printed in one
+run:
 
 * the converged value: the grid of structure/grid.py at 8x the default density (N ~ 2700);
 * linear grids ``linspace(0.001, 0.5, n)`` (what the FD benchmark and the studies used) at several n: sigma_y,
@@ -26,6 +28,16 @@ from skewwind_ros.bench._process import whole_process
 from skewwind_ros.bench.structure import _saa_factory, _wind_matrices
 from skewwind_ros.structure import buffeting_response_fd, load_bridge, modal_aero_matrices, modal_model
 from skewwind_ros.structure.grid import POINTS_PER_PEAK, response_grid
+
+#: issue 16's aims for the converged FD std of the default bridge [s]: the call and the whole process (CPU,
+#: one BLAS thread: on the shared machine the wall time measures the queue)
+CALL_AIM_S = 1.0
+PROCESS_AIM_S = 3.0
+
+
+def _aim(cpu_s: float, aim_s: float) -> str:
+    """'aim <= X s CPU: met' or 'NOT met'."""
+    return f"aim <= {aim_s:g} s CPU: {'met' if cpu_s <= aim_s else 'NOT met'}"
 
 
 def _case():
@@ -99,7 +111,7 @@ def main(argv: list[str] | None = None) -> int:
           f"{res.std_nodes[:, 1].max():.4f} m, error {100 * ey:.2f} %; every nodal std: displacement "
           f"{100 * ed:.2f} %, acceleration {100 * ea:.2f} % (estimated by the grid itself: "
           f"{100 * cv.max_err():.2f} %, {100 * cv.max_err('acceleration'):.2f} %)")
-    print(f"    call (grid + FD): wall {t_def:.3f} s, CPU {c_def:.3f} s (medians)")
+    print(f"    call (grid + FD): wall {t_def:.3f} s, CPU {c_def:.3f} s (medians); {_aim(c_def, CALL_AIM_S)}")
     print("  linear grids linspace(0.001, 0.5, n), trapezoidal rule (the old FD benchmark and studies):")
     print(f"    {'n':>5} {'sigma_y [m]':>11} {'err sigma_y':>11} {'err all std':>11} {'err all acc':>11} "
           f"{'CPU [s]':>8}  vs default grid: error x, CPU x")
@@ -116,7 +128,7 @@ def main(argv: list[str] | None = None) -> int:
         else:
             print("  whole process (fresh interpreter: imports, modal analysis, wind matrices, grid, FD, "
                   f"report): wall {wp[0]:.2f} s, CPU {wp[1]:.2f} s, peak RSS {wp[2]:.0f} MiB "
-                  "(/usr/bin/time -v)")
+                  f"(/usr/bin/time -v); {_aim(wp[1], PROCESS_AIM_S)}")
     print("note: shared 2-core machine; wall times depend on the share of a core the process got, CPU times "
           "less so.")
     return 0

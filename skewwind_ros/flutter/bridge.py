@@ -311,13 +311,14 @@ def critical_speed_bridge(
 
 
 def _companion(M, C0, K0, K1, C1, lam):
-    """Modal companion matrix at scale lam for frequency-independent forces (K0 + lam^2 K1, C0 + lam C1)."""
+    """Modal companion matrix at scale lam for frequency-independent forces (K0 + lam^2 K1, C0 + lam C1);
+    ``K1, C1`` (nm, nm) or stacked (n, nm, nm) -> (2 nm, 2 nm) or (n, 2 nm, 2 nm)."""
     n = M.shape[0]
     Minv = 1.0 / np.diag(M)
-    A = np.zeros((2 * n, 2 * n))
-    A[:n, n:] = np.eye(n)
-    A[n:, :n] = -Minv[:, None] * (K0 + lam * lam * K1)
-    A[n:, n:] = -Minv[:, None] * (C0 + lam * C1)
+    A = np.zeros((*np.shape(K1)[:-2], 2 * n, 2 * n))
+    A[..., :n, n:] = np.eye(n)
+    A[..., n:, :n] = -Minv[:, None] * (K0 + lam * lam * K1)
+    A[..., n:, n:] = -Minv[:, None] * (C0 + lam * C1)
     return A
 
 
@@ -346,35 +347,97 @@ def critical_speed_fast(
         raise ValueError(
             "critical_speed_fast needs frequency-independent self-excited forces (QuasiSteadySE)"
         )
+    _check_U_max(U_max)
+    K1, C1 = ModalAero(modal, se).modal_matrices(1.0, 1.0)
+    return fast_from_modal(modal, K1, C1, float(np.max(se.U_ref)), float(np.mean(getattr(se, "B", 1.0))),
+                           tuple(getattr(se, "notes", ())), U_max, n_speeds, xtol, zeta_flutter)
+
+
+def _check_U_max(U_max: float) -> None:
     if not (U_max > 0 and np.isfinite(U_max)):
         raise ValueError(f"critical_speed_fast: U_max must be finite and > 0, got {U_max!r}")
-    K1, C1 = ModalAero(modal, se).modal_matrices(1.0, 1.0)
-    m = modal.modal_mass
-    M, K0, C0 = np.diag(m), np.diag(m * modal.omega**2), np.diag(2 * modal.zeta * m * modal.omega)
-    w_min = float(modal.omega.min())
 
+
+def _still_air(modal: ModalData):
+    """(M, K0, C0) diagonal modal matrices of the structure."""
+    m = modal.modal_mass
+    return np.diag(m), np.diag(m * modal.omega**2), np.diag(2 * modal.zeta * m * modal.omega)
+
+
+def _zeta_min(s: np.ndarray, w_min: float, zeta_flutter: float) -> tuple[float, float]:
+    """(least damping ratio of the oscillatory eigenvalues ``s`` minus ``zeta_flutter``, its omega)."""
+    osc = s[s.imag > 1e-3 * w_min]
+    z = -osc.real / np.abs(osc)
+    i = int(np.argmin(z))
+    return float(z[i]) - zeta_flutter, float(osc[i].imag)
+
+
+def scan_speeds(U_max: float, n_speeds: int) -> np.ndarray:
+    """The scales of :func:`critical_speed_fast`'s scan, ``U_max / n ... U_max``."""
+    return np.linspace(U_max / n_speeds, U_max, n_speeds)
+
+
+def scan_many(modal: ModalData, K1s: np.ndarray, C1s: np.ndarray, U_max: float, n_speeds: int,
+              zeta_flutter: float = 0.0) -> list[tuple]:
+    """:func:`critical_speed_fast`'s scan for several modal self-excited systems ``K1s, C1s (n, nm, nm)`` at
+    once: at each scale the systems that have not gone unstable yet get one batched eigenvalue call. Returns
+    per system ``(zs, fs, k_hit, s_last)``, exactly what the sequential scan gives."""
+    M, K0, C0 = _still_air(modal)
+    w_min = float(modal.omega.min())
+    lams = scan_speeds(U_max, n_speeds)
+    n = K1s.shape[0]
+    zs, fs = np.empty((n, n_speeds)), np.empty((n, n_speeds))
+    k_hit = [None] * n
+    s_last = [None] * n
+    active = np.arange(n)
+    for k, lam in enumerate(lams):
+        if active.size == 0:
+            break
+        s_all = np.linalg.eigvals(_companion(M, C0, K0, K1s[active], C1s[active], lam))
+        still = []
+        for i, s in zip(active, s_all):
+            zs[i, k], w = _zeta_min(s, w_min, zeta_flutter)
+            fs[i, k] = w / (2 * np.pi)
+            s_last[i] = s
+            if zs[i, k] <= -1e-9:
+                k_hit[i] = k
+            else:
+                still.append(i)
+        active = np.array(still, dtype=int)
+    return [(zs[i], fs[i], k_hit[i], s_last[i]) for i in range(n)]
+
+
+def fast_from_modal(modal: ModalData, K1: np.ndarray, C1: np.ndarray, Upk: float, B_mean: float,
+                    notes: tuple, U_max: float, n_speeds: int = 16, xtol: float = 1e-6,
+                    zeta_flutter: float = 0.0, scan: tuple | None = None) -> FlutterResult:
+    """:func:`critical_speed_fast` from the modal self-excited matrices at unit scale ``K1, C1 (nm, nm)``
+    (``K~_ae = lam^2 K1``, ``C~_ae = lam C1``); ``Upk`` the largest reference speed [m/s], ``B_mean`` the
+    deck width [m] for K_cr; ``scan`` the result of :func:`scan_many` for this system, if already made."""
+    M, K0, C0 = _still_air(modal)
+    m = modal.modal_mass
+    w_min = float(modal.omega.min())
     last = {}
 
     def zmin(lam):
         s = np.linalg.eigvals(_companion(M, C0, K0, K1, C1, lam))
         last.clear()
         last[lam] = s
-        osc = s[s.imag > 1e-3 * w_min]
-        z = -osc.real / np.abs(osc)
-        i = int(np.argmin(z))
-        return float(z[i]) - zeta_flutter, float(osc[i].imag)
+        return _zeta_min(s, w_min, zeta_flutter)
 
-    lams = np.linspace(U_max / n_speeds, U_max, n_speeds)
-    zs, fs = np.empty(n_speeds), np.empty(n_speeds)
-    k_hit = None
-    for k, lam in enumerate(lams):
-        zs[k], w = zmin(lam)
-        fs[k] = w / (2 * np.pi)
-        if zs[k] <= -1e-9:
-            k_hit = k
-            break
+    lams = scan_speeds(U_max, n_speeds)
+    if scan is None:
+        zs, fs = np.empty(n_speeds), np.empty(n_speeds)
+        k_hit = None
+        for k, lam in enumerate(lams):
+            zs[k], w = zmin(lam)
+            fs[k] = w / (2 * np.pi)
+            if zs[k] <= -1e-9:
+                k_hit = k
+                break
+    else:
+        zs, fs, k_hit, s_last = scan
+        last[float(lams[n_speeds - 1 if k_hit is None else k_hit])] = s_last
     keep = n_speeds if k_hit is None else k_hit + 1
-    Upk = float(np.max(se.U_ref))
     res = FlutterResult(
         U_max=float(U_max) * Upk,
         U=lams[:keep] * Upk,
@@ -385,7 +448,7 @@ def critical_speed_fast(
     )
     lam_div = _divergence_scale(K0, K1)
     res.U_div = lam_div * Upk if np.isfinite(lam_div) and lam_div <= U_max else float("nan")
-    res.extra.update(lambda_div=lam_div, U_ref_max=Upk, notes=tuple(getattr(se, "notes", ())))
+    res.extra.update(lambda_div=lam_div, U_ref_max=Upk, notes=notes)
     if k_hit is None:
         res.status = "divergence first" if np.isfinite(res.U_div) else "none below U_max"
         return res
@@ -403,7 +466,7 @@ def critical_speed_fast(
     s, q = _critical_pair(_companion(M, C0, K0, K1, C1, lam_cr), last.get(lam_cr), w_min, modal.n_modes)
     e = np.abs(q) ** 2 * m * modal.omega**2
     res.U_cr, res.f_cr = lam_cr * Upk, float(s.imag / (2 * np.pi))
-    res.K_cr = float(np.mean(getattr(se, "B", 1.0)) * s.imag / (lam_cr * Upk))
+    res.K_cr = float(B_mean * s.imag / (lam_cr * Upk))
     res.mode, res.found, res.critical_mode = q, True, int(np.argmax(e))
     res.extra.update(
         lambda_cr=lam_cr, participation=e / e.sum(), shape=np.einsum("eim,m->ei", modal.phi_mid, q)

@@ -85,6 +85,19 @@ def quasi_steady_3d(T_LsGs, coeffs, U, beta_G, theta_G, B, rho: float = 1.25) ->
     )
 
 
+def axial_elements(T_LsGw: np.ndarray) -> np.ndarray:
+    """(n_el,) bool: elements within the theory's margin of beta = +-90 deg (wind along the deck), where the
+    2D linearisation is undefined."""
+    beta, _ = theory.mean_angles(T_LsGw)
+    return np.abs(np.abs(np.mod(beta + np.pi, 2 * np.pi) - np.pi) - np.pi / 2) < 1.001 * theory.BETA_MARGIN_2D
+
+
+def axial_note(count: int) -> str:
+    """The 2D approach's note for ``count`` elements left without self-excited forces."""
+    return (f"2D approach undefined within {np.rad2deg(theory.BETA_MARGIN_2D):.3g} deg of axial wind: "
+            f"{count} element(s) without self-excited forces")
+
+
 def quasi_steady_2d(T_LsGs, normal, U, beta_G, theta_G, B, H, rho: float = 1.25, C_x=None) -> QuasiSteadySE:
     """2D(+1D) normal-projection self-excited forces (sec. 4, eqs. 79-130 -> 134-135).
 
@@ -95,17 +108,11 @@ def quasi_steady_2d(T_LsGs, normal, U, beta_G, theta_G, B, H, rho: float = 1.25,
     """
     T_LsGs, U, T_GwGs, T_LsGw = _wind_frames(T_LsGs, U, beta_G, theta_G)
     n_el = U.size
-    beta, _ = theory.mean_angles(T_LsGw)
-    near = np.abs(np.abs(np.mod(beta + np.pi, 2 * np.pi) - np.pi) - np.pi / 2) < 1.001 * theory.BETA_MARGIN_2D
+    near = axial_elements(T_LsGw)
     ok = ~near
     K = np.zeros((n_el, 6, 6))
     C = np.zeros((n_el, 6, 6))
-    notes = []
-    if np.any(near):
-        notes.append(
-            f"2D approach undefined within {np.rad2deg(theory.BETA_MARGIN_2D):.3g} deg of axial wind: "
-            f"{int(near.sum())} element(s) without self-excited forces"
-        )
+    notes = [axial_note(int(near.sum()))] if np.any(near) else []
     if np.any(ok):
         Bv = np.broadcast_to(np.asarray(B, float), (n_el,))[ok]
         Hv = np.broadcast_to(np.asarray(H, float), (n_el,))[ok]

@@ -7,6 +7,13 @@ is solved with :func:`~skewwind_ros.flutter.bridge.critical_speed_fast` (frequen
 "critical speed" of a direction is the lower of the flutter and the static-divergence speed (both are
 reported). This is the comparison the skew-wind paper argues for: the 2D projection drops the yaw
 dependence of the coefficients and their beta-derivatives.
+
+Work (the same numbers as one ``critical_speed_fast`` per direction): the element matrices of all directions
+in one vectorised theory call per approach and one batched modal projection; the eigenvalue scan of all
+directions in one batched eigenvalue call per speed; a direction whose modal system is an earlier one's up to
+the signs of the modes (``K1' = S K1 S``, ``C1' = S C1 S``, S = diag(+-1), checked to 1e-6 of the largest
+entry: the mirror image of a direction on a symmetric bridge) has the same eigenvalues at every speed and
+takes that direction's result instead of a second solve.
 """
 
 from __future__ import annotations
@@ -18,10 +25,13 @@ import numpy as np
 
 from skewwind_ros.flutter.bridge import (
     ModalData,
-    critical_speed_fast,
+    _check_U_max,
+    fast_from_modal,
     quasi_steady_2d,
     quasi_steady_3d,
+    scan_many,
 )
+from skewwind_ros.flutter.self_excited import _wind_frames, axial_elements, axial_note
 
 __all__ = ["SweepResult", "direction_sweep"]
 
@@ -129,27 +139,34 @@ def direction_sweep(
             f"direction_sweep: beta_G_deg must be a non-empty finite 1-D array, got {beta_G_deg!r}"
         )
     t0 = time.perf_counter()
+    _check_U_max(U_max)
     approaches = []
     if coeffs is not None:
-        approaches.append("3D")
+        approaches.append(("3D", coeffs))
     if normal is not None:
-        approaches.append("2D")
+        approaches.append(("2D", normal))
     out = SweepResult(beta_G_deg=betas, U_max=float(U_max))
-    for a in approaches:
+    b_rad = np.deg2rad(betas)
+    systems = {}
+    for a, model in approaches:
+        K1s, C1s, notes, B_mean = _modal_self_excited(modal, a, T_LsGs, model, b_rad, theta_G, B, H, rho, C_x)
+        src = _mirror_sources(K1s, C1s)
+        own = np.flatnonzero(src < 0)
+        scans = dict(zip(own.tolist(), scan_many(modal, K1s[own], C1s[own], U_max, n_speeds)))
+        systems[a] = (K1s, C1s, notes, B_mean, src, scans, {})
         out.U_flutter[a] = np.full(betas.size, np.nan)
         out.U_div[a] = np.full(betas.size, np.nan)
         out.f_cr[a] = np.full(betas.size, np.nan)
         out.kind[a] = [""] * betas.size
     for i, bd in enumerate(betas):
-        b = np.deg2rad(bd)
-        for a in approaches:
-            if a == "3D":
-                se = quasi_steady_3d(T_LsGs, coeffs, 1.0, b, theta_G, B, rho)
-            else:
-                se = quasi_steady_2d(T_LsGs, normal, 1.0, b, theta_G, B, H, rho, C_x)
-                for n in se.notes:
-                    out.notes.append(f"beta_G={bd:g} deg: {n}")
-            r = critical_speed_fast(modal, se, U_max=U_max, n_speeds=n_speeds, xtol=xtol)
+        for a, _ in approaches:
+            K1s, C1s, notes, B_mean, src, scans, solved = systems[a]
+            out.notes.extend(f"beta_G={bd:g} deg: {n}" for n in notes[i])
+            j = i if src[i] < 0 else int(src[i])
+            if j not in solved:
+                solved[j] = fast_from_modal(modal, K1s[j], C1s[j], 1.0, B_mean, notes[j], U_max, n_speeds,
+                                            xtol, scan=scans[j])
+            r = solved[j]
             if r.found:
                 out.U_flutter[a][i], out.f_cr[a][i], out.kind[a][i] = r.U_cr, r.f_cr, r.kind
             elif r.status == "unstable at U_min":
@@ -159,3 +176,88 @@ def direction_sweep(
             progress(i + 1, betas.size)
     out.seconds = time.perf_counter() - t0
     return out
+
+
+def _modal_self_excited(modal: ModalData, approach: str, T_LsGs, model, betas: np.ndarray, theta_G, B, H,
+                        rho: float, C_x):
+    """Modal quasi-steady self-excited matrices of every direction (unit speed, U_ref = 1 m/s):
+    ``(K1s, C1s (n_dir, nm, nm), notes per direction, mean deck width [m])``. One theory call with the
+    directions stacked along the element axis, one batched projection."""
+    T = np.asarray(T_LsGs, float)
+    n_el, n_dir = T.shape[0], betas.size
+    Tt = np.broadcast_to(T, (n_dir, n_el, 3, 3)).reshape(-1, 3, 3)
+    bG = np.repeat(betas, n_el)
+
+    def tile(x):
+        if x is None:
+            return None
+        x = np.asarray(x, float)
+        return x if x.ndim == 0 else np.tile(np.broadcast_to(x, (n_el,)), n_dir)
+
+    tG = tile(theta_G)
+    if approach == "3D":
+        se = quasi_steady_3d(Tt, model, 1.0, bG, tG, tile(B), rho)
+        notes = [()] * n_dir
+    else:
+        se = quasi_steady_2d(Tt, model, 1.0, bG, tG, tile(B), tile(H), rho, tile(C_x))
+        counts = axial_elements(_wind_frames(Tt, 1.0, bG, tG)[3]).reshape(n_dir, n_el).sum(axis=1)
+        notes = [(axial_note(int(c)),) if c else () for c in counts]
+    shape = (n_dir, n_el, 6, 6)
+    B_mean = float(np.mean(np.broadcast_to(np.asarray(B, float), (n_el,))))
+    # one projection per direction: 2.5x faster than numpy's broadcast matmul over (n_dir, n_q) 6x6 blocks
+    K1s = np.stack([modal.project(k) for k in se.K1.reshape(shape)])
+    C1s = np.stack([modal.project(c) for c in se.C1.reshape(shape)])
+    return K1s, C1s, notes, B_mean
+
+
+#: a direction reuses an earlier one's solution when its modal system equals it up to mode signs to this
+#: fraction of the largest entry: on the default bridge mirrored directions agree to 4e-8 (the symmetry of
+#: the sparse eigensolver's mode shapes) and their independently solved U_cr to 1.3e-10, far inside the
+#: sweep's xtol
+MIRROR_RTOL = 1e-6
+
+
+def _mirror_sources(K1s: np.ndarray, C1s: np.ndarray, rtol: float = MIRROR_RTOL) -> np.ndarray:
+    """(n_dir,) for each direction the index of an earlier, solved one with ``K1 = S K1' S``, ``C1 = S C1'
+    S`` (S = diag(+-1): the same eigenvalues at every speed), else -1."""
+    n = K1s.shape[0]
+    src = np.full(n, -1)
+    aK, aC = np.abs(K1s), np.abs(C1s)
+    tiny = np.finfo(float).tiny
+    sK = np.maximum(aK.max(axis=(1, 2)), tiny)
+    sC = np.maximum(aC.max(axis=(1, 2)), tiny)
+    for i in range(1, n):
+        own = np.flatnonzero(src[:i] < 0)
+        dK = np.abs(aK[own] - aK[i]).max(axis=(1, 2)) / sK[i]
+        d = dK + np.abs(aC[own] - aC[i]).max(axis=(1, 2)) / sC[i]
+        k = int(np.argmin(d))
+        if d[k] <= 2 * rtol and _same_up_to_signs(K1s[own[k]], C1s[own[k]], K1s[i], C1s[i], rtol):
+            src[i] = own[k]
+    return src
+
+
+def _same_up_to_signs(Kj: np.ndarray, Cj: np.ndarray, Ki: np.ndarray, Ci: np.ndarray, rtol: float) -> bool:
+    """Whether ``Ki = S Kj S`` and ``Ci = S Cj S`` for some S = diag(+-1) (signs propagated along the
+    couplings from one mode of each coupled group, then every entry checked)."""
+    tiny = np.finfo(float).tiny
+    sK, sC = max(np.abs(Kj).max(), tiny), max(np.abs(Cj).max(), tiny)
+    rK, rC = np.abs(Kj) / sK, np.abs(Cj) / sC
+    use_K = rK >= rC
+    sign = np.where(use_K, np.sign(Ki * Kj), np.sign(Ci * Cj))
+    strong = np.maximum(rK, rC) > 1e3 * rtol
+    nm = Kj.shape[0]
+    s = np.zeros(nm)
+    for root in range(nm):
+        if s[root]:
+            continue
+        s[root] = 1.0
+        stack = [root]
+        while stack:
+            a = stack.pop()
+            for b in np.flatnonzero(strong[a] & (s == 0)):
+                s[b] = s[a] * sign[a, b]
+                stack.append(b)
+    if np.any(s == 0):
+        return False
+    ss = s[:, None] * s[None, :]
+    return bool(np.abs(Ki - ss * Kj).max() <= rtol * sK and np.abs(Ci - ss * Cj).max() <= rtol * sC)

@@ -89,3 +89,43 @@ def test_flutter_sweep_bad_input(straight):
         direction_sweep(md, eye_frames(n), B_, normal=theory.example_box_girder_normal())
     with pytest.raises(ValueError, match="beta_G_deg"):
         direction_sweep(md, eye_frames(n), B_, coeffs=theory.example_box_girder_model(), beta_G_deg=[np.nan])
+
+
+def test_flutter_sweep_equals_one_fast_solve_per_direction_and_reuses_mirror_images(monkeypatch):
+    """The batched sweep gives each direction's critical_speed_fast result; on the symmetric default bridge
+    the mirror image of a direction (K1' = S K1 S, C1' = S C1 S) is not solved again."""
+    from skewwind_ros.flutter import bridge, sweep
+    from skewwind_ros.structure import load_bridge, modal_model
+
+    br = load_bridge()
+    mm = modal_model(br, n_modes=90)
+    md = ModalData.from_modal_model(mm, select_modes(mm.classes, mm.freqs_hz))
+    coeffs = theory.load_coefficients(br.aero_section[0])
+    betas = np.array([-40.0, 0.0, 40.0, 65.0])
+    solves = []
+    fast = bridge.fast_from_modal
+    monkeypatch.setattr(sweep, "fast_from_modal", lambda *a, **k: solves.append(1) or fast(*a, **k))
+    sw = direction_sweep(md, br.T_LsGs, br.B, coeffs=coeffs, beta_G_deg=betas, U_max=150.0)
+    assert len(solves) == 3  # 40 deg is the mirror image of -40 deg
+    assert sw.U_flutter["3D"][2] == sw.U_flutter["3D"][0]
+    for i, b in enumerate(betas):
+        se = quasi_steady_3d(br.T_LsGs, coeffs, 1.0, np.deg2rad(b), 0.0, br.B)
+        r = critical_speed_fast(md, se, U_max=150.0, n_speeds=12, xtol=1e-5)
+        # bit for bit where solved; the mirror image within what its own solve gives (1e-10 measured)
+        assert sw.U_flutter["3D"][i] == pytest.approx(r.U_cr, rel=0 if i != 2 else 1e-8)
+        assert sw.f_cr["3D"][i] == pytest.approx(r.f_cr, rel=0 if i != 2 else 1e-8)
+        assert sw.kind["3D"][i] == r.kind
+
+
+def test_flutter_sweep_mirror_check_needs_a_sign_similarity():
+    from skewwind_ros.flutter.sweep import _mirror_sources
+
+    rng = np.random.default_rng(5)
+    K, C = rng.normal(size=(6, 6)), rng.normal(size=(6, 6))
+    s = np.array([1.0, -1.0, 1.0, 1.0, -1.0, -1.0])
+    ss = s[:, None] * s[None, :]
+    Kp = K.copy()
+    Kp[2, 4] *= -1.0  # same magnitudes, but no diagonal S maps K to it
+    Ks = np.stack([K, ss * K, Kp, 1.01 * K])
+    Cs = np.stack([C, ss * C, C, C])
+    np.testing.assert_array_equal(_mirror_sources(Ks, Cs), [-1, 0, -1, -1])
