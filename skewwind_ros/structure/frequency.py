@@ -34,7 +34,7 @@ import numpy as np
 
 from skewwind_ros.structure import separation
 from skewwind_ros.structure.aeroelastic import modal_buffeting_matrix
-from skewwind_ros.structure.grid import FrequencyGrid, as_grid, response_grid
+from skewwind_ros.structure.grid import FrequencyGrid, as_grid, modal_terms_at, response_grid
 from skewwind_ros.structure.separation import SeparationSpectra
 from skewwind_ros.theory.frames import block6
 
@@ -159,22 +159,6 @@ class Convergence:
                      if self.significant[:, c].any()]
             lines.append(f"    {what:<12}: max {100 * self.max_err(what):.2g} % ({', '.join(parts)})")
         return "\n".join(lines)
-
-
-def _modal_matrix_at(X, nm: int, idx: slice, name: str, fc: np.ndarray | None = None):
-    if X is None:
-        return None
-    if callable(X):
-        X = np.asarray(X(fc))
-        if X.shape != (fc.size, nm, nm):
-            raise ValueError(f"{name}(f): expected ({fc.size}, {nm}, {nm}), got {X.shape}")
-        return X
-    X = np.asarray(X)
-    if X.shape == (nm, nm):
-        return X
-    if X.ndim == 3 and X.shape[1:] == (nm, nm):
-        return X[idx]
-    raise ValueError(f"{name}: expected ({nm}, {nm}) or (n_f, {nm}, {nm}), got {X.shape}")
 
 
 def buffeting_response_fd(modal, A_b_el, S_aa: np.ndarray | Callable, freqs_hz=None, *, T_GsGw=None,
@@ -443,8 +427,8 @@ def _coupled_response(modal, K0, C0, K_ae, C_ae, hydro: bool, sl: slice, fc: np.
     if hydro:
         dM, dC = modal.hydro(fc)
         Z += -(om**2)[:, None, None] * dM + 1j * om[:, None, None] * dC
-    Kc = _modal_matrix_at(K_ae, nm, sl, "K_ae", fc)
-    Cc = _modal_matrix_at(C_ae, nm, sl, "C_ae", fc)
+    Kc = modal_terms_at(K_ae, fc, nm, "K_ae", sl)
+    Cc = modal_terms_at(C_ae, fc, nm, "C_ae", sl)
     if Kc is not None:
         Z = Z + Kc
     if Cc is not None:

@@ -170,20 +170,30 @@ def peak_grid(peaks_hz, peaks_gamma_hz, f_max: float, points_per_peak: float = P
                          points_per_peak=float(points_per_peak))
 
 
-def _matrices_at(X, f: np.ndarray, nm: int, name: str) -> np.ndarray:
-    """``X`` (None, (nm, nm) or a callable ``f -> (n_f, nm, nm)``) at frequencies ``f`` -> (n_f, nm, nm)."""
+def modal_terms_at(X, f: np.ndarray, nm: int, name: str, rows: slice | None = None) -> np.ndarray | None:
+    """Modal aeroelastic terms ``X`` at the frequencies ``f`` [Hz]: None (none), ``(nm, nm)`` (constant, as
+    is), a callable ``f -> (n_f, nm, nm)`` (checked), or, when ``rows`` is given, an ``(N, nm, nm)`` array of
+    which ``X[rows]`` belongs to ``f`` (the FD chunks); anything else raises naming ``name``."""
     if X is None:
-        return np.zeros((f.size, nm, nm))
+        return None
     if callable(X):
         out = np.asarray(X(f))
         if out.shape != (f.size, nm, nm):
             raise ValueError(f"{name}(f): expected ({f.size}, {nm}, {nm}), got {out.shape}")
         return out
     out = np.asarray(X)
-    if out.shape != (nm, nm):
-        raise ValueError(f"{name}: expected ({nm}, {nm}) or a callable f -> (n_f, {nm}, {nm}) for the grid, "
-                         f"got {out.shape}")
-    return np.broadcast_to(out, (f.size, nm, nm))
+    if out.shape == (nm, nm):
+        return out
+    if rows is not None and out.ndim == 3 and out.shape[1:] == (nm, nm):
+        return out[rows]
+    alt = f"(n_f, {nm}, {nm})" if rows is not None else f"a callable f -> (n_f, {nm}, {nm}) for the grid"
+    raise ValueError(f"{name}: expected ({nm}, {nm}) or {alt}, got {out.shape}")
+
+
+def _matrices_at(X, f: np.ndarray, nm: int, name: str) -> np.ndarray:
+    """:func:`modal_terms_at` as (n_f, nm, nm) (zeros for None)."""
+    out = modal_terms_at(X, f, nm, name)
+    return np.zeros((f.size, nm, nm)) if out is None else np.broadcast_to(out, (f.size, nm, nm))
 
 
 def in_wind_modes(modal, K_ae=None, C_ae=None, *, include_hydro: bool = True,
