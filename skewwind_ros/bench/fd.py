@@ -25,7 +25,7 @@ import time
 import numpy as np
 
 from skewwind_ros.bench._process import whole_process
-from skewwind_ros.bench.structure import _saa_factory, _wind_matrices
+from skewwind_ros.bench.structure import _saa_factory, _wind_matrices, aim_verdict
 from skewwind_ros.structure import buffeting_response_fd, load_bridge, modal_aero_matrices, modal_model
 from skewwind_ros.structure.grid import POINTS_PER_PEAK, response_grid
 
@@ -33,11 +33,6 @@ from skewwind_ros.structure.grid import POINTS_PER_PEAK, response_grid
 #: one BLAS thread: on the shared machine the wall time measures the queue)
 CALL_AIM_S = 1.0
 PROCESS_AIM_S = 3.0
-
-
-def _aim(cpu_s: float, aim_s: float) -> str:
-    """'aim <= X s CPU: met' or 'NOT met'."""
-    return f"aim <= {aim_s:g} s CPU: {'met' if cpu_s <= aim_s else 'NOT met'}"
 
 
 def _case():
@@ -111,7 +106,8 @@ def main(argv: list[str] | None = None) -> int:
           f"{res.std_nodes[:, 1].max():.4f} m, error {100 * ey:.2f} %; every nodal std: displacement "
           f"{100 * ed:.2f} %, acceleration {100 * ea:.2f} % (estimated by the grid itself: "
           f"{100 * cv.max_err():.2f} %, {100 * cv.max_err('acceleration'):.2f} %)")
-    print(f"    call (grid + FD): wall {t_def:.3f} s, CPU {c_def:.3f} s (medians); {_aim(c_def, CALL_AIM_S)}")
+    print(f"    call (grid + FD): wall {t_def:.3f} s, CPU {c_def:.3f} s (medians); "
+          f"{aim_verdict(c_def, CALL_AIM_S)}")
     print("  linear grids linspace(0.001, 0.5, n), trapezoidal rule (the old FD benchmark and studies):")
     print(f"    {'n':>5} {'sigma_y [m]':>11} {'err sigma_y':>11} {'err all std':>11} {'err all acc':>11} "
           f"{'CPU [s]':>8}  vs default grid: error x, CPU x")
@@ -128,7 +124,7 @@ def main(argv: list[str] | None = None) -> int:
         else:
             print("  whole process (fresh interpreter: imports, modal analysis, wind matrices, grid, FD, "
                   f"report): wall {wp[0]:.2f} s, CPU {wp[1]:.2f} s, peak RSS {wp[2]:.0f} MiB "
-                  f"(/usr/bin/time -v); {_aim(wp[1], PROCESS_AIM_S)}")
+                  f"(/usr/bin/time -v); {aim_verdict(wp[1], PROCESS_AIM_S)}")
     print("note: shared 2-core machine; wall times depend on the share of a core the process got, CPU times "
           "less so.")
     return 0

@@ -36,6 +36,7 @@ import numpy as np
 
 from skewwind_ros import theory
 from skewwind_ros.bench import iabse
+from skewwind_ros.bench.structure import aim_verdict
 from skewwind_ros.flutter import FlatPlateDerivatives
 from skewwind_ros.flutter import bridge as bridge_mod
 from skewwind_ros.flutter import pk as pk_mod
@@ -52,6 +53,8 @@ from skewwind_ros.flutter.sweep import direction_sweep
 from skewwind_ros.structure import load_bridge, modal_model
 
 CPU: dict = {}
+#: issue 16's aim for the 72-direction sweep of the default bridge [s] (CPU time, one BLAS thread)
+SWEEP_AIM_S = 1.0
 
 
 def _median(fn, repeat):
@@ -224,7 +227,7 @@ def _case_suspension(rep: int, quick: bool, rho: float) -> None:
         f"    naive p-k, {dU:g} m/s grid     : U_cr = {U_n:8.3f} m/s  f_cr = {f_n:.4f} Hz  "
         f"        {1e3 * t_naive:8.1f} ms"
     )
-    print(f"    ratio naive / fast = {t_naive / t_fast:6.1f}   (target: fast <= 100 ms)")
+    print(f"    ratio naive / fast = {t_naive / t_fast:6.1f}   ({aim_verdict(c_fast, 0.1, 'ms CPU', 1e3)})")
 
 
 def _case_floating(rep: int, quick: bool, rho: float):
@@ -269,6 +272,14 @@ def _case_sweep(br, coeffs, normal, quick: bool, rho: float) -> None:
     t_s, sw = _median(
         lambda: direction_sweep(md24, br.T_LsGs, br.B, br.H, coeffs, normal, U_max=150.0), 1 if quick else 3
     )
+    c_s = CPU["last"]
+    # every direction solved (what a bridge without mirror symmetry costs), same answers
+    t_all, sw_all = _median(
+        lambda: direction_sweep(md24, br.T_LsGs, br.B, br.H, coeffs, normal, U_max=150.0, reuse_mirror=False),
+        1 if quick else 3,
+    )
+    c_all = CPU["last"]
+    d_all = max(float(np.nanmax(np.abs(sw_all.critical(a) / sw.critical(a) - 1))) for a in ("3D", "2D"))
     sub = np.arange(0.0, 360.0, 90.0 if quick else 30.0)
     t_sub = []
     agree = []
@@ -284,14 +295,21 @@ def _case_sweep(br, coeffs, normal, quick: bool, rho: float) -> None:
             Uf = sw.U_flutter[approach][i]
             agree.append(0.0 if np.isnan(Un) and np.isnan(Uf) else abs(Un - Uf))
         t_sub.append(time.perf_counter() - t0)
-    c_s = CPU["last"]
     per_fast = t_s / sw.beta_G_deg.size
     per_naive = float(np.median(t_sub))
     print(f"\n[3] 72-direction sweep, {br.id}, {md24.n_modes} modes selected by kind, 3D and 2D approaches")
     print(
         f"    fast  direction_sweep       : {1e3 * t_s:8.1f} ms for {sw.beta_G_deg.size} directions x 2 "
         "approaches "
-        f"({1e3 * per_fast:.1f} ms per direction; {c_s:.2f} s CPU)   (target < 5 s)"
+        f"({1e3 * per_fast:.1f} ms per direction; {c_s:.2f} s CPU; {aim_verdict(c_s, SWEEP_AIM_S)})"
+    )
+    print(
+        f"      directions solved: {sw.solved['3D']} (3D), {sw.solved['2D']} (2D) of {sw.beta_G_deg.size}, "
+        "the others mirror images (same modal system up to mode signs)"
+    )
+    print(
+        f"      every direction solved      : {1e3 * t_all:8.1f} ms ({c_all:.2f} s CPU; "
+        f"{aim_verdict(c_all, SWEEP_AIM_S)}); max relative difference of U_cr {d_all:.1e}"
     )
     print(
         f"    naive scan per direction    : median {1e3 * per_naive:8.1f} ms over {sub.size} directions "
@@ -390,7 +408,8 @@ def _case_iabse(rep: int, a) -> None:
         pk_mod._NEWTON = True
     c_old = CPU["last"]
     print(f"    now   critical_speed_bridge : U_cr = {r.U_cr:8.3f} m/s  f_cr = {r.f_cr:.4f} Hz  median "
-          f"{1e3 * t_now:7.1f} ms wall, {1e3 * c_now:6.1f} ms CPU   (benchmark U_cr 69.8 m/s; target 30 ms)")
+          f"{1e3 * t_now:7.1f} ms wall, {1e3 * c_now:6.1f} ms CPU   (benchmark U_cr 69.8 m/s; "
+          f"{aim_verdict(c_now, iabse.FLUTTER_AIM_S, 'ms CPU', 1e3)})")
     print(f"    speed-ups off (full eig)    : U_cr = {r_old.U_cr:8.3f} m/s  f_cr = {r_old.f_cr:.4f} Hz  "
           f"median {1e3 * t_old:7.1f} ms wall, {1e3 * c_old:6.1f} ms CPU   ratio {c_old / c_now:5.1f} (CPU)")
     py, how = _wawi_python(a)

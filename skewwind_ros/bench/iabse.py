@@ -49,6 +49,7 @@ import time
 import numpy as np
 
 from skewwind_ros import theory
+from skewwind_ros.bench.structure import aim_verdict
 from skewwind_ros.flutter.bridge import DerivativeSE, ModalAero, ModalData, critical_speed_bridge
 from skewwind_ros.flutter.derivatives import TabulatedDerivatives
 from skewwind_ros.structure import buffeting_response_fd, load_bridge, modal_model
@@ -275,6 +276,13 @@ def rms_response(c: IabseCase, U: float, freqs_hz=None, self_excited: bool = Tru
     return out
 
 
+#: issue 16's aims for this case: the buffeting RMS call [s] (with >= 10x the wawi figure it quotes, measured
+#: on this machine class: 2.65 s) and the multimode flutter solve [s], CPU time, one BLAS thread
+RMS_AIM_S = 0.2
+WAWI_RMS_S = 2.65
+FLUTTER_AIM_S = 0.03
+
+
 def _timed(fn, rep: int):
     """(last result, median wall [s], median CPU [s]) of ``rep`` calls."""
     ws, cs, out = [], [], None
@@ -327,12 +335,17 @@ def main(argv: list[str] | None = None) -> int:
         print(f"  U = {U:2d} m/s: 3000 freqs {1e3 * c3:6.0f} ms CPU ({1e3 * w3:6.0f} wall); converged {n:3d} "
               f"freqs {1e3 * cg:5.1f} ms CPU ({1e3 * wg:5.1f} wall); max |RMS diff| {100 * d:.2f} % "
               f"(grid's own estimate {100 * r['result'].convergence.max_err():.2f} %); ratio {c3 / cg:4.0f}x "
-              f"CPU, {w3 / wg:4.0f}x wall")
+              f"CPU, {w3 / wg:4.0f}x wall; {aim_verdict(cg, RMS_AIM_S, 's CPU')} and >= 10x wawi's "
+              f"{WAWI_RMS_S:g} s: {'met' if WAWI_RMS_S / cg >= 10 else 'NOT met'} ({WAWI_RMS_S / cg:.0f}x)")
     lit = rms_response(build(reading="literal"), 45.0)["mid"]
     print(f"  literal reading (issue 16), 45 m/s midspan lateral: {lit[0]:.4f} m "
           "(benchmark 0.316, peer 0.304)")
+    md, se = c.modal_data(), c.self_excited()
     t0 = time.perf_counter()
-    f = critical_speed_bridge(c.modal_data(), c.self_excited(), U_max=150.0)
-    print(f"  U_cr = {f.U_cr:.2f} m/s (benchmark {c.case['expected']['flutter']['U_cr_m_s']}), "
-          f"{1e3 * (time.perf_counter() - t0):.0f} ms")
+    f = critical_speed_bridge(md, se, U_max=150.0)
+    t_first = time.perf_counter() - t0
+    _, wf, cf = _timed(lambda: critical_speed_bridge(md, se, U_max=150.0), max(rep, 7))
+    print(f"  U_cr = {f.U_cr:.2f} m/s (benchmark {c.case['expected']['flutter']['U_cr_m_s']}), first call "
+          f"{1e3 * t_first:.0f} ms wall (with the 18-derivative modal basis), then median {1e3 * cf:.1f} ms "
+          f"CPU ({1e3 * wf:.1f} wall); {aim_verdict(cf, FLUTTER_AIM_S, 'ms CPU', 1e3)}")
     return 0

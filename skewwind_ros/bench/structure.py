@@ -49,6 +49,12 @@ BETA_G = 0.0  # rad: global mean-wind yaw (eq. 10): the wind blows along +Y_Gs
 CPU = {}
 
 
+def aim_verdict(value: float, aim: float, unit: str = "s CPU", scale: float = 1.0) -> str:
+    """``'aim <= 1 s CPU: met'`` or ``'... NOT met'`` for a measured ``value`` against its ``aim`` (both in
+    the unit before ``scale``; ``scale`` converts both for the text, e.g. 1e3 for ms)."""
+    return f"aim <= {aim * scale:g} {unit}: {'met' if value <= aim else 'NOT met'}"
+
+
 def _median_time(fn, repeat: int) -> float:
     """Median wall time [s] of ``repeat`` calls; the median process CPU time goes to ``CPU['last']``."""
     ts, cs = [], []

@@ -48,6 +48,8 @@ class SweepResult:
     kind : dict approach -> list of str (coupled / single-mode ...).
     U_max : float, searched range [m/s].
     notes : list of str.
+    seconds : wall time of the sweep [s].
+    solved : dict approach -> number of directions solved (the others took a mirror image's solution).
     """
 
     beta_G_deg: np.ndarray
@@ -58,6 +60,7 @@ class SweepResult:
     U_max: float = float("nan")
     notes: list = field(default_factory=list)
     seconds: float = 0.0
+    solved: dict = field(default_factory=dict)
 
     def critical(self, approach: str) -> np.ndarray:
         """min(flutter, divergence) per direction [m/s] (NaN if neither below U_max)."""
@@ -112,6 +115,7 @@ def direction_sweep(
     n_speeds: int = 12,
     xtol: float = 1e-5,
     progress=None,
+    reuse_mirror: bool = True,
 ) -> SweepResult:
     """Critical speeds for every direction, for the 3D approach (``coeffs``) and/or the 2D one (``normal``).
 
@@ -128,6 +132,8 @@ def direction_sweep(
     n_speeds, xtol : scan points and relative tolerance of the refinement (see
         :func:`~skewwind_ros.flutter.bridge.critical_speed_fast`).
     progress : optional callable(i, n) for long sweeps.
+    reuse_mirror : a direction whose modal system equals an earlier one's up to mode signs takes its solution
+        (module docstring); False solves every direction.
     """
     if coeffs is None and normal is None:
         raise ValueError("direction_sweep: give coeffs (3D approach) and/or normal (2D approach)")
@@ -150,8 +156,9 @@ def direction_sweep(
     systems = {}
     for a, model in approaches:
         K1s, C1s, notes, B_mean = _modal_self_excited(modal, a, T_LsGs, model, b_rad, theta_G, B, H, rho, C_x)
-        src = _mirror_sources(K1s, C1s)
+        src = _mirror_sources(K1s, C1s) if reuse_mirror else np.full(betas.size, -1)
         own = np.flatnonzero(src < 0)
+        out.solved[a] = int(own.size)
         scans = dict(zip(own.tolist(), scan_many(modal, K1s[own], C1s[own], U_max, n_speeds)))
         systems[a] = (K1s, C1s, notes, B_mean, src, scans, {})
         out.U_flutter[a] = np.full(betas.size, np.nan)
