@@ -185,11 +185,27 @@ def direction_sweep(
     return out
 
 
+#: directions x elements per stacked theory call (bounds the memory of long sweeps: ~0.1 GB)
+STACK_ELEMENTS = 20000
+
+
 def _modal_self_excited(modal: ModalData, approach: str, T_LsGs, model, betas: np.ndarray, theta_G, B, H,
                         rho: float, C_x):
     """Modal quasi-steady self-excited matrices of every direction (unit speed, U_ref = 1 m/s):
-    ``(K1s, C1s (n_dir, nm, nm), notes per direction, mean deck width [m])``. One theory call with the
-    directions stacked along the element axis, one batched projection."""
+    ``(K1s, C1s (n_dir, nm, nm), notes per direction, mean deck width [m])``. One theory call per block of
+    directions stacked along the element axis (:data:`STACK_ELEMENTS`), one projection per direction."""
+    n_el = np.asarray(T_LsGs).shape[0]
+    step = max(1, STACK_ELEMENTS // max(n_el, 1))
+    parts = [_stacked_block(modal, approach, T_LsGs, model, betas[i:i + step], theta_G, B, H, rho, C_x)
+             for i in range(0, betas.size, step)]
+    B_mean = float(np.mean(np.broadcast_to(np.asarray(B, float), (n_el,))))
+    return (np.concatenate([p[0] for p in parts]), np.concatenate([p[1] for p in parts]),
+            [n for p in parts for n in p[2]], B_mean)
+
+
+def _stacked_block(modal: ModalData, approach: str, T_LsGs, model, betas: np.ndarray, theta_G, B, H,
+                   rho: float, C_x):
+    """:func:`_modal_self_excited` for one block of directions: (K1s, C1s, notes)."""
     T = np.asarray(T_LsGs, float)
     n_el, n_dir = T.shape[0], betas.size
     Tt = np.broadcast_to(T, (n_dir, n_el, 3, 3)).reshape(-1, 3, 3)
@@ -210,11 +226,10 @@ def _modal_self_excited(modal: ModalData, approach: str, T_LsGs, model, betas: n
         counts = axial_elements(_wind_frames(Tt, 1.0, bG, tG)[3]).reshape(n_dir, n_el).sum(axis=1)
         notes = [(axial_note(int(c)),) if c else () for c in counts]
     shape = (n_dir, n_el, 6, 6)
-    B_mean = float(np.mean(np.broadcast_to(np.asarray(B, float), (n_el,))))
     # one projection per direction: 2.5x faster than numpy's broadcast matmul over (n_dir, n_q) 6x6 blocks
     K1s = np.stack([modal.project(k) for k in se.K1.reshape(shape)])
     C1s = np.stack([modal.project(c) for c in se.C1.reshape(shape)])
-    return K1s, C1s, notes, B_mean
+    return K1s, C1s, notes
 
 
 #: a direction reuses an earlier one's solution when its modal system equals it up to mode signs to this

@@ -112,6 +112,10 @@ def test_flutter_sweep_equals_one_fast_solve_per_direction_and_reuses_mirror_ima
                             reuse_mirror=False)
     assert len(solves) == 7 and every.solved == {"3D": 4}
     np.testing.assert_allclose(every.U_flutter["3D"], sw.U_flutter["3D"], rtol=1e-8)
+    # the directions stacked in blocks (memory bound) give the same numbers
+    monkeypatch.setattr(sweep, "STACK_ELEMENTS", 2 * br.n_el)
+    blocks = direction_sweep(md, br.T_LsGs, br.B, coeffs=coeffs, beta_G_deg=betas, U_max=150.0)
+    np.testing.assert_array_equal(blocks.U_flutter["3D"], sw.U_flutter["3D"])
     assert sw.U_flutter["3D"][2] == sw.U_flutter["3D"][0]
     for i, b in enumerate(betas):
         se = quasi_steady_3d(br.T_LsGs, coeffs, 1.0, np.deg2rad(b), 0.0, br.B)
