@@ -6,7 +6,8 @@ Public interface (see docs/structure.md):
 - :func:`modal_model` -> :class:`ModalModel` (frequencies, mass-normalised modes, classification)
 - :func:`modal_aero_matrices`, :func:`modal_forces`, :func:`nodal_loads` (load and K_AE/C_AE spreading)
 - :class:`ModalIntegrator` (exact / Newmark, streaming ``step`` and ``run``)
-- :func:`buffeting_response_fd` (eqs. 136-141)
+- :func:`buffeting_response_fd` (eqs. 136-141); :class:`SeparationSpectra` (co-spectra by separation class:
+  eq. 139 as an exact sum over the girder's distinct separations)
 - :func:`static_response`, :func:`mean_wind_response`, :func:`dead_load`
 - :class:`SensorSet` (outputs at sensors)
 """
@@ -24,11 +25,13 @@ from skewwind_ros.structure.frequency import FDResult, buffeting_response_fd, da
 from skewwind_ros.structure.integrate import ModalIntegrator, ModalState, nodal_response
 from skewwind_ros.structure.modal import ModalModel, modal_model
 from skewwind_ros.structure.sensors import SensorSet
+from skewwind_ros.structure.separation import SeparationSpectra
 from skewwind_ros.structure.static import dead_load, mean_wind_response, static_response
 
 __all__ = [
     "DEFAULT_BRIDGE", "Bridge", "ConfigError", "FDResult", "ModalIntegrator", "ModalModel", "ModalState",
-    "Sensor", "SensorSet", "buffeting_response_fd", "builtin_bridges", "davenport_peak_factor", "dead_load",
+    "SeparationSpectra", "Sensor", "SensorSet", "buffeting_response_fd", "builtin_bridges",
+    "davenport_peak_factor", "dead_load",
     "global_aero_matrix", "load_bridge", "load_config", "mean_wind_response", "modal_aero_matrices",
     "modal_buffeting_matrix", "modal_forces", "modal_model", "nodal_loads", "nodal_response",
     "static_response",

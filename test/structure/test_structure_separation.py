@@ -73,6 +73,11 @@ def test_fd_through_the_classes_equals_the_dense_blocks(toeplitz, monkeypatch):
     np.testing.assert_allclose(r_sep.std_nodes, r_dense.std_nodes, rtol=1e-10, atol=1e-14)
     np.testing.assert_allclose(r_sep.std_nodes_acc, r_dense.std_nodes_acc, rtol=1e-10, atol=1e-14)
     np.testing.assert_allclose(r_sep.S_qq, r_dense.S_qq, rtol=1e-9, atol=1e-12 * np.abs(r_dense.S_qq).max())
+    # uncoupled modes (no self-excited terms: the diagonal path), same answer
+    u_sep = buffeting_response_fd(mm, A, S, f).std_nodes
+    u_dense = buffeting_response_fd(mm, A, lambda fc: S(fc), f).std_nodes
+    np.testing.assert_allclose(u_sep, u_dense, rtol=1e-10, atol=1e-14)
+    assert calls == [1, 1]
     # a component that carries no load gets no product, same answer
     A0 = A.copy()
     A0[..., 1] = 0.0
