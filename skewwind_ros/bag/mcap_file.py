@@ -7,12 +7,14 @@ record object per message), compresses and writes a chunk with its message index
 summary offsets) and footer on :meth:`McapFile.close`. :class:`~skewwind_ros.bag.writer.BagWriter` (a bag
 folder of such files) and :mod:`skewwind_ros.bag.repair` (rewriting a damaged file) use it.
 
-Public names: :class:`McapFile`, :class:`FileStats`, :data:`MAGIC`.
+Public names: :class:`McapFile`, :class:`FileStats`, :class:`PendingChunk`, :data:`MAGIC`.
 """
 
 from __future__ import annotations
 
 from collections.abc import Iterable, Mapping
+import contextlib
+from contextlib import AbstractContextManager
 from dataclasses import dataclass, field
 import os
 from pathlib import Path
@@ -40,11 +42,23 @@ from mcap.records import (
 import numpy as np
 import zstandard
 
-__all__ = ["McapFile", "FileStats", "MAGIC"]
+__all__ = ["McapFile", "FileStats", "PendingChunk", "MAGIC"]
 
 MAGIC = b"\x89MCAP0\r\n"
 _MSG_HEADER = struct.Struct("<BQHIQQ")  # opcode, record length, channel id, sequence, log time, publish time
 _NO_TIME = (1 << 64) - 1
+
+
+@dataclass
+class PendingChunk:
+    """A chunk taken from :class:`McapFile` to be written: its message records, their index (channel ->
+    flat [log time, offset, ...]), log-time range [ns] and message count."""
+
+    buf: bytearray
+    idx: dict[int, list[int]]
+    c_start: int
+    c_end: int
+    c_n: int
 
 
 @dataclass
@@ -142,29 +156,45 @@ class McapFile:
 
     def finalize_chunk(self) -> bool:
         """Compress and write the pending chunk and its message indexes; flush. False if it was empty."""
+        pending = self.take_chunk()
+        if pending is None:
+            return False
+        self.write_chunk(pending)
+        return True
+
+    def take_chunk(self) -> PendingChunk | None:
+        """Detach the pending chunk (None if it is empty) and start a new one; :meth:`write_chunk` writes it
+        (on another thread if the caller wants: the two touch disjoint state)."""
         if self.c_n == 0:
             self.c_opened = time.monotonic()
-            return False
-        raw = bytes(self.buf)
+            return None
+        p = PendingChunk(self.buf, self.idx, self.c_start, self.c_end, self.c_n)
+        self._reset_chunk()
+        return p
+
+    def write_chunk(self, p: PendingChunk, lock: AbstractContextManager[Any] | None = None) -> None:
+        """Compress and write a chunk taken by :meth:`take_chunk`, its message indexes, and flush (fsync with
+        ``fsync``); chunks must be written in the order they were taken. ``lock`` is held while the file's
+        statistics change (a reader on another thread takes it too)."""
+        raw = p.buf
         if self.compression == "zstd":
             comp, name = self._zstd.compress(raw), "zstd"
         elif self.compression == "lz4":
             comp, name = lz4.frame.compress(raw), "lz4"
         else:
-            comp, name = raw, ""
-        chunk = Chunk(message_start_time=self.c_start, message_end_time=self.c_end,
+            comp, name = bytes(raw), ""
+        chunk = Chunk(message_start_time=p.c_start, message_end_time=p.c_end,
                       uncompressed_size=len(raw), uncompressed_crc=zlib.crc32(raw), compression=name,
                       data=comp)
         start = self._write_record(chunk)
         length = self.f.tell() - start
-        mi_start = self.f.tell()
+        pos = self.f.tell()
         offsets = {}
         parts = []
-        pos = mi_start
-        st = self.stats
-        for cid, flat in self.idx.items():
+        per_channel = []
+        for cid, flat in p.idx.items():
             k = len(flat) // 2
-            st.counts[cid] = st.counts.get(cid, 0) + k
+            per_channel.append((cid, k))
             if not self.message_indexes:
                 continue
             # MessageIndex record (opcode 0x07): channel id, byte length of the (log time, offset) pairs,
@@ -176,22 +206,25 @@ class McapFile:
             parts.append(rec)
         blob = b"".join(parts)
         self.f.write(blob)
-        if st.count == 0:
-            st.start, st.end = self.c_start, self.c_end
-        else:
-            st.start, st.end = min(st.start, self.c_start), max(st.end, self.c_end)
-        st.count += self.c_n
-        self.chunk_indexes.append(ChunkIndex(
-            message_start_time=self.c_start, message_end_time=self.c_end, chunk_start_offset=start,
-            chunk_length=length, message_index_offsets=offsets, message_index_length=len(blob),
-            compression=name, compressed_size=len(comp), uncompressed_size=len(raw)))
-        self.chunk_count += 1
-        self.flushed += self.c_n
-        self._reset_chunk()
         self.f.flush()
         if self.fsync:
             os.fsync(self.f.fileno())
-        return True
+        # the statistics count the chunk only once it is with the OS (what a crash of the process keeps)
+        with lock if lock is not None else contextlib.nullcontext():
+            st = self.stats
+            for cid, k in per_channel:
+                st.counts[cid] = st.counts.get(cid, 0) + k
+            if st.count == 0:
+                st.start, st.end = p.c_start, p.c_end
+            else:
+                st.start, st.end = min(st.start, p.c_start), max(st.end, p.c_end)
+            st.count += p.c_n
+            self.chunk_indexes.append(ChunkIndex(
+                message_start_time=p.c_start, message_end_time=p.c_end, chunk_start_offset=start,
+                chunk_length=length, message_index_offsets=offsets, message_index_length=len(blob),
+                compression=name, compressed_size=len(comp), uncompressed_size=len(raw)))
+            self.chunk_count += 1
+            self.flushed += p.c_n
 
     def close(self, rosbag2_metadata: str) -> None:
         self.finalize_chunk()

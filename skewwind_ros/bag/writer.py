@@ -37,6 +37,7 @@ from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 import os
 from pathlib import Path
+import threading
 import time
 from typing import Any
 
@@ -44,6 +45,7 @@ from mcap.records import Channel, Schema
 
 from skewwind_ros import __version__
 from skewwind_ros.bag import schemas
+from skewwind_ros.bag.chunk_thread import ChunkThread
 from skewwind_ros.bag.flushlog import FLUSH_LOG, FlushLogWriter
 from skewwind_ros.bag.mcap_file import FileStats, McapFile
 from skewwind_ros.bag.metadata import (
@@ -106,6 +108,14 @@ class BagWriter:
         Keep ``<bag>/flush_log.jsonl`` (:mod:`skewwind_ros.bag.flushlog`) with a counts line after every
         chunk and, while messages arrive, at least every ``flush_log_s`` [s] of the caller's
         :meth:`flush_if_due` ticks (the recorder node: its tick period). None: no flush log.
+    chunk_thread : bool
+        Compress and write closed chunks on a thread of their own (:mod:`skewwind_ros.bag.chunk_thread`;
+        the recorder node does), at most ``max_pending_chunks`` queued: :meth:`write` blocks while they
+        wait (back-pressure). A chunk counts as flushed (:attr:`flushed_messages`, the flush log) once it
+        is with the OS, as without the thread; :meth:`flush` and :meth:`close` wait for the queue. With
+        ``split_size`` every closed chunk is waited for (the split needs the file's size).
+    max_pending_chunks : int
+        See ``chunk_thread``.
 
     Examples
     --------
@@ -126,7 +136,8 @@ class BagWriter:
                  split_size: int | None = None, split_duration_s: float | None = None,
                  metadata: Mapping[str, str] | None = None, fsync: bool = False,
                  overwrite: bool = False, message_indexes: bool = True, zstd_level: int = 3,
-                 flush_log_s: float | None = None) -> None:
+                 flush_log_s: float | None = None, chunk_thread: bool = False,
+                 max_pending_chunks: int = 2) -> None:
         if compression not in _COMPRESSIONS:
             raise ValueError(f"compression must be one of {_COMPRESSIONS}, got {compression!r}")
         if chunk_size <= 0:
@@ -172,7 +183,11 @@ class BagWriter:
             raise ValueError(f"flush_log_s must be positive or None, got {flush_log_s}")
         self._log = (None if flush_log_s is None else
                      FlushLogWriter(self.path / FLUSH_LOG, flush_log_s, chunk_interval_s, fsync))
+        self._lock = threading.Lock()  # the file statistics and the flush log, shared with the chunk thread
+        self._thread: ChunkThread | None = None
         self._open_file()
+        if chunk_thread:
+            self._thread = ChunkThread(f"bag-chunks {self.path.name}", max_pending_chunks)
 
     # -- topics ---------------------------------------------------------------------------------------
     def add_topic(self, topic: str, type_name: str, qos: Sequence[Any] | None = None,
@@ -198,6 +213,7 @@ class BagWriter:
             if old.type != full:
                 raise ValueError(f"topic {topic!r} already registered with type {old.type}, not {full}")
             return old.id
+        self._sync()  # schema and channel records go straight into the file: after every queued chunk
         if full not in self._schemas:
             text = definition if definition is not None else schemas.message_definition(full)
             self._schemas[full] = Schema(id=len(self._schemas) + 1, name=full, encoding="ros2msg",
@@ -285,33 +301,55 @@ class BagWriter:
             raise KeyError(f"topic {topic!r} was not added to bag {self.path} (add_topic first)") from None
 
     def _finalize(self) -> bool:
-        """Write the pending chunk (if any); a flush-log line when one was written."""
-        wrote = self._file.finalize_chunk()
-        if wrote and self._log is not None:
-            self._log_counts("flush")
-        return wrote
+        """Write the pending chunk (if any; queued with the chunk thread); a flush-log line once it is
+        written. True if there was one."""
+        f = self._file
+        pending = f.take_chunk()
+        if pending is None:
+            return False
+
+        def job() -> None:
+            f.write_chunk(pending, self._lock)
+            if self._log is not None:
+                self._log_counts("flush")
+
+        if self._thread is None:
+            job()
+        else:
+            self._thread.submit(job)
+        return True
+
+    def _sync(self) -> None:
+        """Wait for the chunk thread's queue (before anything else touches the file)."""
+        if self._thread is not None:
+            self._thread.sync()
 
     def _log_counts(self, event: str) -> None:
-        flushed: dict[int, int] = {}
-        files = [*self._files_done, *([] if self._closed else [self._file.stats])]
-        for st in files:
-            for cid, n in st.counts.items():
-                flushed[cid] = flushed.get(cid, 0) + n
-        ends = [st.end for st in files if st.count]
-        self._log.counts(event, {t.id: t.count for t in self._by_id}, flushed, self._handed_log_ns,
-                         max(ends, default=0))
+        with self._lock:  # the chunk thread's flush lines and the caller's beat lines
+            flushed: dict[int, int] = {}
+            files = [*self._files_done, *([] if self._closed else [self._file.stats])]
+            for st in files:
+                for cid, n in st.counts.items():
+                    flushed[cid] = flushed.get(cid, 0) + n
+            ends = [st.end for st in files if st.count]
+            self._log.counts(event, {t.id: t.count for t in self._by_id}, flushed, self._handed_log_ns,
+                             max(ends, default=0))
 
     def _close_chunk(self) -> None:
         self._finalize()
-        if self.split_size is not None and self._file.size >= self.split_size:
-            self._split()
+        if self.split_size is not None:
+            self._sync()  # the file's size counts the chunk's compressed bytes
+            if self._file.size >= self.split_size:
+                self._split()
 
     def flush(self) -> None:
-        """Close the pending chunk (if any) and flush it to the OS."""
+        """Close the pending chunk (if any) and flush it to the OS (waits for the chunk thread)."""
         self._finalize()
+        self._sync()
 
     def flush_if_due(self) -> bool:
-        """Close the pending chunk if it has been open ``chunk_interval_s``; True if one was written.
+        """Close the pending chunk if it has been open ``chunk_interval_s``; True if one was written (or
+        queued with the chunk thread).
 
         Also the flush log's tick (when kept): a ``beat`` line when messages were handed since its last line
         and ``flush_log_s`` has passed."""
@@ -328,6 +366,7 @@ class BagWriter:
 
     def add_metadata(self, name: str, data: Mapping[str, str]) -> None:
         """Write an MCAP metadata record ``name`` into the current file (e.g. an importer's report)."""
+        self._sync()
         self._file.add_metadata(name, {str(k): str(v) for k, v in data.items()})
 
     # -- files ----------------------------------------------------------------------------------------
@@ -348,6 +387,7 @@ class BagWriter:
 
     def _split(self) -> None:
         self._finalize()
+        self._sync()
         stats = self._file.stats
         self._file.close(self._metadata_text(self._files_done + [stats]))
         self._files_done.append(stats)
@@ -395,6 +435,9 @@ class BagWriter:
         if self._closed:
             return self.path
         self._finalize()
+        if self._thread is not None:
+            self._thread.close()  # every queued chunk written (a failed one raises here)
+            self._thread = None
         stats = self._file.stats
         self._file.close(self._metadata_text(self._files_done + [stats]))
         self._files_done.append(stats)
@@ -413,7 +456,8 @@ class BagWriter:
     @property
     def flushed_messages(self) -> int:
         """Messages in chunks already written to the OS (what a crash cannot lose)."""
-        return sum(f.count for f in self._files_done) + (0 if self._closed else self._file.flushed)
+        with self._lock:
+                return sum(f.count for f in self._files_done) + (0 if self._closed else self._file.flushed)
 
     @property
     def files(self) -> list[Path]:

@@ -130,7 +130,8 @@ def test_malformed_metadata_is_reported_never_ignored(small_bag, tmp_path, text,
     assert res.returncode == 0 and what in res.stdout and "Traceback" not in res.stderr
 
 
-def test_kill_leaves_known_and_bounded_unknown_loss(tmp_path):
+@pytest.mark.parametrize("chunk_thread", [False, True])
+def test_kill_leaves_known_and_bounded_unknown_loss(tmp_path, chunk_thread):
     """The state a kill -9 leaves (the folder as it is on disk while the writer runs): the flush log
     knows what was handed but not flushed (exact per topic); messages after its last line are unknown,
     at most its measured cadence. Checked against the truth: what was written."""
@@ -140,7 +141,8 @@ def test_kill_leaves_known_and_bounded_unknown_loss(tmp_path):
 
     out = tmp_path / "live"
     msgs_ = [(t, serialize_message(m), ts) for t, m, ts in make_messages(200)]
-    w = BagWriter(out, chunk_size=1 << 30, chunk_interval_s=3600.0, flush_log_s=1e-6)
+    w = BagWriter(out, chunk_size=1 << 30, chunk_interval_s=3600.0, flush_log_s=1e-6,
+                  chunk_thread=chunk_thread)
     for topic, typ in TOPICS.items():
         w.add_topic(topic, typ)
     for t, d, ts in msgs_[:300]:
@@ -211,7 +213,8 @@ def test_contradicting_sources_are_named(small_bag, tmp_path):
     assert r.report.recovered == len(written) and r.report.lost_known == 0
 
 
-def test_kill_after_a_split_uses_every_source(tmp_path):
+@pytest.mark.parametrize("chunk_thread", [False, True])
+def test_kill_after_a_split_uses_every_source(tmp_path, chunk_thread):
     """Killed while writing the second file of a split bag: metadata.yaml (written at the split) lists only
     the first file, the second has no summary; the flush log knows the unflushed messages of both."""
     from rclpy.serialization import serialize_message
@@ -220,7 +223,8 @@ def test_kill_after_a_split_uses_every_source(tmp_path):
 
     out = tmp_path / "split"
     msgs_ = [(t, serialize_message(m), ts) for t, m, ts in make_messages(300)]
-    w = BagWriter(out, chunk_size=8_000, chunk_interval_s=3600.0, split_size=30_000, flush_log_s=1e-6)
+    w = BagWriter(out, chunk_size=8_000, chunk_interval_s=3600.0, split_size=30_000, flush_log_s=1e-6,
+                  chunk_thread=chunk_thread)
     for topic, typ in TOPICS.items():
         w.add_topic(topic, typ)
     for t, d, ts in msgs_[:700]:
