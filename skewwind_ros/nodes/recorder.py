@@ -47,7 +47,6 @@ import time
 
 import rclpy
 from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.serialization import deserialize_message
@@ -140,6 +139,8 @@ class Recorder(Node):
         period = d(self, "discovery_period_s", 0.2, "graph polling period for new topics", unit="s",
                    range=(0.01, 60.0), read_only=True)
         fsync = d(self, "fsync", False, "fsync after every chunk", read_only=True)
+        thread = d(self, "chunk_thread", True, "compress and write chunks on a thread of their own (the "
+                   "drain loop goes on meanwhile; at most 2 chunks queued, then it waits)", read_only=True)
         self.max_messages = d(self, "max_messages", 0, "stop after this many messages (0: no limit)",
                               range=(0, 1 << 62), read_only=True)
         self.max_duration = d(self, "max_duration_s", 0.0, "stop after this wall time (0: no limit)",
@@ -158,7 +159,8 @@ class Recorder(Node):
                                     chunk_interval_s=interval,
                                     split_size=int(split_mb * 1e6) if split_mb > 0 else None,
                                     split_duration_s=split_s if split_s > 0 else None, metadata=prov,
-                                    fsync=fsync, flush_log_s=min(interval, 0.25), overwrite=overwrite)
+                                    fsync=fsync, flush_log_s=min(interval, 0.25), overwrite=overwrite,
+                                    chunk_thread=thread)
         except FileExistsError as exc:
             raise ValueError(f"recorder: parameter 'output': bag folder {self.output} is not empty; choose "
                              "another output or set overwrite:=true (skewwind record --overwrite)") from exc
@@ -370,9 +372,13 @@ class Recorder(Node):
 def main(argv: list[str] | None = None) -> int:
     """Console script ``recorder`` (``--ros-args -p output:=bag -p regex:='^/skewwind/'`` ...).
 
-    Spins a SingleThreadedExecutor of its own (not ``runtime.spin``, whose default EventsExecutor fails
-    on raw subscriptions with message info: ``SystemError: null argument to internal routine`` in rclpy 9),
-    shuts down on SIGINT/SIGTERM or ``max_*`` and closes the bag.
+    Spins the recorder node with :func:`runtime.spin` (rclpy's EventsExecutor, as every node of the
+    project), shuts down on SIGINT/SIGTERM or ``max_*`` and closes the bag. The recorder needs message info
+    (the rmw receive time is the log time, the source time the publish time), and the EventsExecutor fails
+    on raw subscriptions that take it (``SystemError: null argument to internal routine`` in rclpy 9); but
+    no executor takes the recorder's messages: its subscriptions are on the ``recorder_readers`` node, which
+    is never added to an executor, and the drain timer takes them with ``take_message``. The spun node has
+    only timers and the diagnostics publisher.
 
     Exit codes: 0 closed cleanly, 2 bad configuration (the message names the parameter).
     """
@@ -390,24 +396,17 @@ def main(argv: list[str] | None = None) -> int:
     stop = runtime.StopFlag()
     runtime.install_signal_handlers(stop)
     node = None
-    ex = SingleThreadedExecutor()
     try:
         try:
             node = Recorder(stop)
         except (ValueError, InvalidParameterValueException, InvalidParameterTypeException) as exc:
             print(f"[skewwind] configuration error: {exc}", file=sys.stderr, flush=True)
             return 2
-        ex.add_node(node)
-        while not stop and rclpy.ok():
-            ex.spin_once(timeout_sec=0.05)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
+        runtime.spin([node], stop)
     finally:
         if node is not None:
             node.close()
-            ex.remove_node(node)
             node.destroy_node()
-        ex.shutdown()
         if rclpy.ok():
             rclpy.shutdown()
     return stop.code
