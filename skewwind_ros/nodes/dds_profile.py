@@ -16,6 +16,15 @@ So, for a process that is about to initialise rclpy with LOCALHOST, :func:`apply
   machine (BENCHMARKS.md, ``## twin``), so a recorder that was merely descheduled made the twin's nodes fail
   at 50x-100x; now it slows them down, which is what keep-all promises. Keep-last writers never block (they
   drop their oldest sample), so live mode is unchanged;
+* gives every reliable writer a heartbeat period of 100 ms instead of Fast DDS's 3 s: a sample a reader
+  missed on first delivery (a busy reader, a full shared-memory segment) is repaired only after the writer's
+  next heartbeat (the reader's NACK answers it), and acknowledgements come the same way. With 3 s, the
+  samples a recorder beside the lockstep twin missed came up to 3.6 s late, the last ones only when the
+  writers shut down (BENCHMARKS.md, ``## bag``: the recording's "99x" in every run was the bench's wait
+  for the recorder, not the recorder); with 100 ms the recording keeps the twin's pace. And it gives the
+  shared-memory segment 4 MiB instead of 512 KiB: the lockstep twin's wind and force tables (block 100:
+  960 kB each) are larger than the default segment (with a larger one their samples reached the recorder
+  without repair: largest delay 2.2 s -> 0.05 s);
 * sets ``FASTDDS_DEFAULT_PROFILES_FILE`` to it and ``ROS_AUTOMATIC_DISCOVERY_RANGE=SYSTEM_DEFAULT`` (the range
   in which the rmw leaves the profile as it is).
 
@@ -41,10 +50,10 @@ from pathlib import Path
 import stat
 import tempfile
 
-#: Fast DDS XML: default participant profile on shared memory and loopback UDPv4 (maxInitialPeersRange 32
-#: and the unicast-only discovery locators as rmw_fastrtps sets them for LOCALHOST); default data writer
-#: profile with a 5 s reliable ``max_blocking_time`` (rmw_fastrtps starts every writer's QoS from it and sets
-#: only the ROS QoS policies on top)
+#: Fast DDS XML: default participant profile on shared memory (4 MiB segments) and loopback UDPv4
+#: (maxInitialPeersRange 32 and the unicast-only discovery locators as rmw_fastrtps sets them for LOCALHOST);
+#: default data writer profile with a 5 s reliable ``max_blocking_time`` and a 100 ms heartbeat period
+#: (rmw_fastrtps starts every writer's QoS from it and sets only the ROS QoS policies on top)
 PROFILE_XML = """\
 <?xml version="1.0" encoding="UTF-8"?>
 <!-- skewwind_ros nodes/dds_profile.py: DDS on loopback only (ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST) -->
@@ -54,6 +63,7 @@ PROFILE_XML = """\
       <transport_descriptor>
         <transport_id>skewwind_shm</transport_id>
         <type>SHM</type>
+        <segment_size>4194304</segment_size>
       </transport_descriptor>
       <transport_descriptor>
         <transport_id>skewwind_udp_loopback</transport_id>
@@ -81,6 +91,9 @@ PROFILE_XML = """\
           <max_blocking_time><sec>5</sec><nanosec>0</nanosec></max_blocking_time>
         </reliability>
       </qos>
+      <times>
+        <heartbeat_period><sec>0</sec><nanosec>100000000</nanosec></heartbeat_period>
+      </times>
     </data_writer>
   </profiles>
 </dds>
