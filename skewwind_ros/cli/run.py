@@ -86,6 +86,8 @@ def _private_ros_domain() -> None:
 
 def _lockstep_spec(cfg: TwinConfig, cfg_path: str, args, out: Path) -> dict:
     """The supervisor's spec of the four node processes in lockstep (logs in ``out/logs``)."""
+    from skewwind_ros.nodes.runtime import ACK_WAIT_S  # lazy: loads rclpy (the in-process run needs no ROS)
+
     common = ["-p", "mode:=lockstep", "-p", f"config:={cfg_path}", "-p", f"seed:={cfg.seed}",
               "-p", f"aero_mode:={cfg.aero.mode}"]
     # per-sensor topics on, at the node files' plotting rate (every 5th sample), or every sample
@@ -98,6 +100,8 @@ def _lockstep_spec(cfg: TwinConfig, cfg_path: str, args, out: Path) -> dict:
         "name": "skewwind_run",
         "log_dir": str(out / "logs"),
         "restart": {"max_restarts": 3, "backoff_s": 0.5},
+        # a stopped node first waits for its readers' acknowledgements (runtime.await_acks): no SIGKILL before
+        "stop_timeout_s": ACK_WAIT_S + 5.0,
         "nodes": [
             {"name": "anemometer", "node": "anemometer", "required": True,
              "args": common + ["-p", "exit_when_done:=true", *per_sample,
@@ -160,6 +164,7 @@ def _run_lockstep(cfg: TwinConfig, cfg_path: str, args, out: Path) -> RunRecord:
     from rclpy.node import Node
 
     from skewwind_ros.nodes.lockstep import Readiness  # lazy: loads rclpy, as above
+    from skewwind_ros.nodes.runtime import ACK_WAIT_S  # lazy: loads rclpy, as above
 
     _private_ros_domain()
     layout = build_layout(cfg)
@@ -210,6 +215,10 @@ def _run_lockstep(cfg: TwinConfig, cfg_path: str, args, out: Path) -> RunRecord:
     finally:
         for _ in range(20):
             ex.spin_once(timeout_sec=0.01)
+        # the nodes' writers wait (at most ACK_WAIT_S) until every reader, e.g. a recorder beside the run, has
+        # acknowledged their last samples (runtime.await_acks): stopped before, its tail would be lost
+        print(f"\nskewwind run: stopping the nodes (each first waits up to {ACK_WAIT_S:g} s until every "
+              "reader has their last samples)", file=sys.stderr, flush=True)
         sup.stop()
         ex.remove_node(node)
         node.destroy_node()

@@ -22,9 +22,11 @@ import time
 import traceback
 
 import rclpy
+from rclpy.duration import Duration
 from rclpy.exceptions import ParameterException
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
+from rclpy.qos import HistoryPolicy
 
 from skewwind_ros.nodes import intra, parameters
 from skewwind_ros.nodes.dds_profile import apply_loopback_profile
@@ -170,6 +172,7 @@ def run_nodes(factories: Sequence[Callable[[StopFlag], Node]], argv: list[str] |
                   flush=True)
             stop.code = 1
     finally:
+        await_acks(nodes, ACK_WAIT_S)
         for n in nodes:
             close = getattr(n, "close", None)
             if close is not None:
@@ -178,3 +181,28 @@ def run_nodes(factories: Sequence[Callable[[StopFlag], Node]], argv: list[str] |
         if rclpy.ok():
             rclpy.shutdown()
     return stop.code
+
+
+#: how long a stopping node process waits, in all, for its readers' acknowledgements [s]
+ACK_WAIT_S = 10.0
+
+
+def await_acks(nodes: Sequence[Node], timeout_s: float) -> None:
+    """Wait (at most ``timeout_s`` in all) until every reader has acknowledged every sample of the nodes'
+    keep-all publishers (the lockstep streams): a reliable writer's unacknowledged samples die with it, so a
+    recorder that is behind when the twin is stopped would lose the run's tail. Instant when every reader is
+    up to date."""
+    if not rclpy.ok():
+        return
+    deadline = time.monotonic() + timeout_s
+    for n in nodes:
+        for pub in list(n.publishers):
+            if pub.qos_profile.history != HistoryPolicy.KEEP_ALL:  # keep-last: no promise of every sample
+                continue
+            left = deadline - time.monotonic()
+            if left <= 0:
+                return
+            try:
+                pub.wait_for_all_acked(Duration(seconds=left))
+            except Exception:  # noqa: BLE001 - best effort: never fail the shutdown
+                pass
