@@ -103,9 +103,10 @@ def _fmt(n: int, sec: float, nbytes: int) -> str:
     return f"{n / sec:>10.0f} msg/s {nbytes / sec / 1e6:>8.1f} MB/s ({n} msgs, {sec:.3f} s)"
 
 
-def _time_writes(tmp: Path, items: list, tables: bool) -> tuple[Path, int, float, float, float]:
-    """Write ``items`` three ways; returns (our bag's path, CDR bytes, seconds for BagWriter with rclpy
-    serialization, BagWriter with CDR only, the rosbags Writer with CDR only)."""
+def _time_writes(tmp: Path, items: list, tables: bool) -> tuple[Path, int, float, float, float, float]:
+    """Write ``items`` four ways; returns (our bag's path, CDR bytes, seconds for BagWriter with rclpy
+    serialization, BagWriter with CDR only, the same with its chunk thread (the recorder's writer), the
+    rosbags Writer with CDR only)."""
     # lazy: rosbags is a test-only dependency (requirements/test.txt), the comparison needs it
     from rosbags.rosbag2 import StoragePlugin, Writer
     from rosbags.rosbag2.enums import CompressionFormat, CompressionMode
@@ -133,6 +134,14 @@ def _time_writes(tmp: Path, items: list, tables: bool) -> tuple[Path, int, float
         w.write(topic, d, t)
     w.close()
     t_raw = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    w = BagWriter(tmp / f"ours_thread_{tables}", chunk_interval_s=None, chunk_thread=True)
+    for topic, typ, _d, _t in cdr[: 1 + 6 * tables + 16]:
+        w.add_topic(topic, typ)
+    for topic, _typ, d, t in cdr:
+        w.write(topic, d, t)
+    w.close()
+    t_thread = time.perf_counter() - t0
     store = get_typestore(Stores.ROS2_JAZZY)
     t0 = time.perf_counter()
     rp = tmp / f"rosbags_{tables}"
@@ -146,7 +155,7 @@ def _time_writes(tmp: Path, items: list, tables: bool) -> tuple[Path, int, float
         rw.write(conns[topic], t, d)
     rw.close()
     t_rb = time.perf_counter() - t0
-    return path, nbytes, t_ours, t_raw, t_rb
+    return path, nbytes, t_ours, t_raw, t_thread, t_rb
 
 
 def _time_reads(path: Path, n: int) -> tuple[float, float, float]:
@@ -179,12 +188,14 @@ def bench_write_read(tmp: Path, seconds: float, seconds_tables: float) -> dict[s
         secs = seconds_tables if tables else seconds
         items = _twin_messages(secs, tables)
         n = len(items)
-        path, nbytes, t_ours, t_raw, t_rb = _time_writes(tmp, items, tables)
+        path, nbytes, t_ours, t_raw, t_thread, t_rb = _time_writes(tmp, items, tables)
         print(f"write [{label}], {secs:g} s of twin output:")
         print(f"  BagWriter, serialize (rclpy) + write : {_fmt(n, t_ours, nbytes)}")
         print(f"  BagWriter, write CDR only            : {_fmt(n, t_raw, nbytes)}")
+        print(f"  BagWriter, CDR only, chunk thread    : {_fmt(n, t_thread, nbytes)}")
         print(f"  rosbags Writer, write CDR only       : {_fmt(n, t_rb, nbytes)}")
-        print(f"  ratio CDR-only write BagWriter / rosbags: {t_rb / t_raw:.2f}x")
+        print(f"  ratio CDR-only write BagWriter / rosbags: {t_rb / t_raw:.2f}x; chunk thread / one thread: "
+              f"{t_raw / t_thread:.2f}x")
         res[f"write_{tables}"] = n / t_ours
         # read the same file three ways
         t_r, t_ar, t_mc = _time_reads(path, n)

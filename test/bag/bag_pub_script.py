@@ -13,9 +13,11 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 
 from skewwind_ros import msgs
 from skewwind_ros.contract import DESCRIPTION_TOPIC
+from skewwind_ros.nodes.dds_profile import apply_loopback_profile
 
 n_msgs, rate = int(sys.argv[1]), float(sys.argv[2])
 prefix = sys.argv[3] if len(sys.argv) > 3 else "/test"
+apply_loopback_profile()  # as every node of the project: writers wait 5 s for a busy reader (dds_profile.py)
 rclpy.init()
 node = Node("bag_test_pub")
 q = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_ALL)

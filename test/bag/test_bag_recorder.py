@@ -60,9 +60,10 @@ def test_recorder_regex_discovery_zero_loss_and_clean_close(ros_env, tmp_path):
         other = subprocess.Popen([sys.executable, PUB, "0", "50", "/other"], env=ros_env,
                                  stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
         pub = subprocess.Popen([sys.executable, PUB, "3000", "0"], env=ros_env, stdout=subprocess.PIPE,
-                               text=True)
-        done = [ln for ln in pub.communicate(timeout=40)[0].splitlines() if ln.startswith("done")]
-        assert done, "publisher did not finish"
+                               stderr=subprocess.STDOUT, text=True)
+        pub_out = pub.communicate(timeout=40)[0]
+        done = [ln for ln in pub_out.splitlines() if ln.startswith("done")]
+        assert done, f"publisher did not finish (exit {pub.returncode}): {pub_out[-2000:]}"
         time.sleep(0.5)
         rec.send_signal(signal.SIGINT)
         log = rec.communicate(timeout=20)[0]
