@@ -269,10 +269,12 @@ def _env() -> dict[str, str]:
     return env
 
 
-def _recorder(env, out: Path, regex: str, compression: str = "lz4", log=subprocess.PIPE) -> subprocess.Popen:
+def _recorder(env, out: Path, regex: str, compression: str = "lz4", log=subprocess.PIPE,
+              chunk_thread: bool = False) -> subprocess.Popen:
     return subprocess.Popen([sys.executable, "-m", "skewwind_ros.nodes.recorder", "--ros-args", "-p",
                              f"output:={out}", "-p", f"regex:={regex}", "-p", "discovery_period_s:=0.05",
-                             "-p", f"compression:={compression}"], env=env, stdout=log,
+                             "-p", f"compression:={compression}", "-p",
+                             f"chunk_thread:={str(chunk_thread).lower()}"], env=env, stdout=log,
                             stderr=subprocess.STDOUT, text=True)
 
 
@@ -356,7 +358,7 @@ _PER_SAMPLE = re.compile(f"^{NAMESPACE}(anemometer/(?!batch$)|predicted/(acceler
 
 
 def _lockstep_once(tmp: Path, env: dict, cfg_path: Path, sim_s: float, block: int, decimation: int,
-                   record: bool, k: int, compression: str = "zstd") -> dict:
+                   record: bool, k: int, compression: str = "zstd", chunk_thread: bool = False) -> dict:
     """One lockstep run of the twin's four node processes (``bench twin``'s pipeline, per-sample topics at
     every ``decimation``-th sample), with or without a ``recorder`` of every twin topic beside it.
 
@@ -375,7 +377,8 @@ def _lockstep_once(tmp: Path, env: dict, cfg_path: Path, sim_s: float, block: in
     rec = None
     if record:
         with open(rec_log, "w") as fh:
-            rec = _recorder(env, out, f"^{NAMESPACE}|^{CLOCK_TOPIC}$", compression=compression, log=fh)
+            rec = _recorder(env, out, f"^{NAMESPACE}|^{CLOCK_TOPIC}$", compression=compression, log=fh,
+                            chunk_thread=chunk_thread)
     sup = Supervisor(config_from_dict(spec, bt.ROOT), env=env, echo=None)
     arrivals: list[tuple[float, int]] = []
     n_topics = len(_LOCKSTEP_TABLES) + N_ANEM + N_ACC + N_GNSS
@@ -452,7 +455,7 @@ def _recorded_loss(out: Path, n_total: int, block: int, decimation: int) -> dict
 
 
 def bench_lockstep_record(tmp: Path, sim_s: float, runs: int, block: int = 100, decimation: int = 5,
-                          compression: str = "zstd") -> dict[str, float]:
+                          compression: str = "zstd", chunk_thread: bool = False) -> dict[str, float]:
     """The twin's lockstep (four node processes, ``bench twin``'s linear pipeline with per-sample topics)
     without and with a ``recorder`` of every twin topic beside it, interleaved ``runs`` times; medians of
     the real-time factors, their ratio, and the loss of every recorded run."""
@@ -463,7 +466,7 @@ def bench_lockstep_record(tmp: Path, sim_s: float, runs: int, block: int = 100, 
     bare, rec, losses = [], [], []
     for k in range(runs):
         bare.append(_lockstep_once(tmp, env, cfg, sim_s, block, decimation, False, k)["rtf"])
-        r = _lockstep_once(tmp, env, cfg, sim_s, block, decimation, True, k, compression)
+        r = _lockstep_once(tmp, env, cfg, sim_s, block, decimation, True, k, compression, chunk_thread)
         rec.append(min(r["rtf"], r.get("rtf_bag", 0.0)))  # the twin's pace or the recording's, the slower
         losses.append(r)
         print(f"  run {k + 1}: lockstep alone {bare[-1]:.0f}x; with recorder: lockstep {r['rtf']:.0f}x, "
@@ -474,7 +477,7 @@ def bench_lockstep_record(tmp: Path, sim_s: float, runs: int, block: int = 100, 
     mb, mr = float(np.median(bare)), float(np.median(rec))
     lost = sum(sum(r["lost"].values()) for r in losses)
     print(f"lockstep linear, block {block}, per-sample topics every {decimation} sample(s), {sim_s:g} s "
-          f"simulated, recorder compression {compression}"
+          f"simulated, recorder compression {compression}, chunk thread {'on' if chunk_thread else 'off'}"
           f", median of {runs}: alone {mb:.0f}x, with recorder {mr:.0f}x real time (ratio "
           f"{mr / mb:.2f}); lost {lost} of {sum(r['samples'] for r in losses)} samples; every bag intact: "
           f"{all(r['intact'] for r in losses)}")
@@ -522,6 +525,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--runs", type=int, default=3, help="lockstep runs (without and with the recorder)")
     ap.add_argument("--compression", choices=("zstd", "lz4", "none"), default="zstd",
                     help="the lockstep recorder's chunk compression (default zstd, the recorder's default)")
+    ap.add_argument("--chunk-thread", choices=("on", "off"), default="off",
+                    help="the lockstep recorder's chunk_thread (default off, the recorder's default)")
     args = ap.parse_args(argv)
     tmp = Path(tempfile.mkdtemp(prefix="skewwind_bench_bag_"))
     try:
@@ -544,7 +549,7 @@ def main(argv: list[str] | None = None) -> int:
                       f"{'met' if met else 'NOT met'} (the publisher reached {rr['rtf']:.0f}x)")
         if not args.skip_ros or args.lockstep_only:
             rl = bench_lockstep_record(tmp, 120.0 if args.quick else args.lockstep_s, args.runs,
-                                       compression=args.compression)
+                                       compression=args.compression, chunk_thread=args.chunk_thread == "on")
             met = rl["lost"] == 0 and rl["intact"] and rl["rtf_rec"] >= 100.0
             print(f"target: the lockstep twin with a recorder beside it >= 100x real time, 0 lost: "
                   f"{'met' if met else 'NOT met'} ({rl['rtf_rec']:.0f}x, {rl['lost']} lost)")

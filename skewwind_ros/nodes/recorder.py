@@ -139,8 +139,9 @@ class Recorder(Node):
         period = d(self, "discovery_period_s", 0.2, "graph polling period for new topics", unit="s",
                    range=(0.01, 60.0), read_only=True)
         fsync = d(self, "fsync", False, "fsync after every chunk", read_only=True)
-        thread = d(self, "chunk_thread", True, "compress and write chunks on a thread of their own (the "
-                   "drain loop goes on meanwhile; at most 2 chunks queued, then it waits)", read_only=True)
+        thread = d(self, "chunk_thread", False, "compress and write chunks on a thread of their own (the "
+                   "drain loop goes on meanwhile; at most 2 chunks queued, then it waits; on a busy 2-core "
+                   "machine no faster: BENCHMARKS.md, bag)", read_only=True)
         self.max_messages = d(self, "max_messages", 0, "stop after this many messages (0: no limit)",
                               range=(0, 1 << 62), read_only=True)
         self.max_duration = d(self, "max_duration_s", 0.0, "stop after this wall time (0: no limit)",
