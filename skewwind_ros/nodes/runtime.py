@@ -183,8 +183,10 @@ def run_nodes(factories: Sequence[Callable[[StopFlag], Node]], argv: list[str] |
     return stop.code
 
 
-#: how long a stopping node process waits, in all, for its readers' acknowledgements [s]
-ACK_WAIT_S = 10.0
+#: how long a stopping node process waits, in all, for its readers' acknowledgements [s]: below the
+#: supervisor's default ``stop_timeout_s`` (5 s), so a reader that never acknowledges (a crashed process stays
+#: matched until its DDS lease ends) costs a bounded wait, never a SIGKILL
+ACK_WAIT_S = 4.0
 
 
 def await_acks(nodes: Sequence[Node], timeout_s: float) -> None:
