@@ -44,7 +44,7 @@ from skewwind_ros.msgs import PointCloud2, qos
 from skewwind_ros.nodes.lockstep import Readiness
 from skewwind_ros.nodes.rosenv import apply_ros_environment, process_domain_lease
 from skewwind_ros.nodes.supervisor import Supervisor, config_from_dict, feedback_pair_cpus
-from skewwind_ros.twin import Twin, load_twin_config
+from skewwind_ros.twin import Twin, build_layout, load_twin_config
 from skewwind_ros.twin.config import default_config_path  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -228,9 +228,239 @@ def _pipeline(cfg_path: Path, env: dict, mode: str, sim_s: float, aero_mode: str
     return _pipeline_result(mode, arrivals, n_total, cfg.dt, mon)
 
 
+# ---------------------------------------------------------------------------------------------------- peers
+# The issue's peers, measured in the same run as the rows they are the yardstick of: plain rclpy processes
+# that move the pipeline's messages (same types, sizes, QoS, executor) and do no work. Roles:
+#   ping   sends a forces-sized table (1 x E x 6), waits for the reply, sends the next (n steps); writes
+#          (wall time of the first send, of the last reply, replies) to OUT
+#   pong   answers every table with a motion-sized one (1 x E x 12), same stamp
+#   source 20 Hz on the wall-clock grid k dt (released just after each instant, as the anemometer), a
+#          wind-sized table stamped with the grid instant
+#   relay  answers every table with one of REPLY rows x width x fields, same stamp
+_PEER_CHILD = """
+import sys, time, numpy as np, rclpy
+from skewwind_ros import msgs
+from skewwind_ros.msgs import PointCloud2, qos
+from skewwind_ros.nodes.runtime import spin, StopFlag
+role, sub_t, pub_t, width, nf, out, dur = sys.argv[1:8]
+width, nf, dur = int(width), int(nf), float(dur)
+q = qos.LOCKSTEP if role in ("ping", "pong") else qos.RELIABLE
+rclpy.init(); node = rclpy.create_node("bench_peer_" + role); stop = StopFlag()
+pub = node.create_publisher(PointCloud2, pub_t, q)
+fields = [f"c{k}" for k in range(nf)]
+tab = np.zeros((1, width, nf))
+end = time.time() + dur
+if role == "source":
+    while pub.get_subscription_count() < 1 and time.time() < end:
+        time.sleep(0.05)
+    time.sleep(1.0)
+    dt = 50_000_000
+    k = time.time_ns() // dt + 1
+    while time.time() < end:
+        time.sleep(max(0.0, (k * dt + 300_000 - time.time_ns()) * 1e-9))
+        pub.publish(msgs.table_to_cloud(tab, fields, k * dt, "bridge"))
+        k = max(k + 1, time.time_ns() // dt)
+else:
+    n_steps, rec = int(out.split(":")[0]) if role == "ping" else 0, []
+    def on(m):
+        if role == "ping":
+            rec.append(time.time())
+            if len(rec) > n_steps:
+                stop.set(0); return
+        pub.publish(msgs.table_to_cloud(tab, fields, msgs.ns_from_stamp(m.header.stamp) + 1, "bridge"))
+    node.create_subscription(PointCloud2, sub_t, on, q)
+    if role == "ping":
+        while (pub.get_subscription_count() < 1 or node.count_publishers(sub_t) < 1) and time.time() < end:
+            time.sleep(0.05)
+        time.sleep(0.5)
+        t0 = time.time(); rec.append(t0)
+        pub.publish(msgs.table_to_cloud(tab, fields, 1, "bridge"))
+    spin([node], stop, until=lambda: time.time() > end)
+    if role == "ping":
+        np.save(out.split(":")[1], np.array([rec[0], rec[-1], len(rec) - 1]))
+node.destroy_node(); rclpy.shutdown()
+"""
+
+
+def _peer_procs(env: dict, roles: list[tuple], pin: dict | None = None) -> list[subprocess.Popen]:
+    """Start one peer process per (role, sub topic, pub topic, width, fields, out, duration_s)."""
+    procs = []
+    for r in roles:
+        p = subprocess.Popen([sys.executable, "-c", _PEER_CHILD, *map(str, r)], env=env)
+        if pin and r[0] in ("ping", "pong"):
+            try:
+                os.sched_setaffinity(p.pid, set(pin["cpus"]))
+            except OSError:
+                pass
+        procs.append(p)
+    return procs
+
+
+def _reap(procs: list[subprocess.Popen], timeout_s: float) -> None:
+    for p in procs:
+        try:
+            p.wait(timeout=timeout_s)
+        except subprocess.TimeoutExpired:
+            p.terminate()
+            try:
+                p.wait(timeout=10)
+            except subprocess.TimeoutExpired:
+                p.kill()
+                p.wait()
+
+
+def ping_pong(env: dict, n_steps: int, tmp: Path, E: int, pin_pair: bool = True) -> dict:
+    """Peer of the non-linear per-step feedback row: two processes bouncing a forces-sized table (1 x E x 6)
+    and a motion-sized one (1 x E x 12), ``n_steps`` round trips, reliable keep-all (lockstep QoS), the
+    EventsExecutor; steps/s and the equivalent real-time factor at 20 Hz."""
+    out = tmp / "pingpong.npy"
+    out.unlink(missing_ok=True)
+    dur = 60.0 + n_steps * 0.05
+    pin = feedback_pair_cpus() if pin_pair else None
+    procs = _peer_procs(env, [("pong", "/skewwind_bench/ping", "/skewwind_bench/pong", E, 12, "-", dur),
+                              ("ping", "/skewwind_bench/pong", "/skewwind_bench/ping", E, 6,
+                               f"{n_steps}:{out}", dur)], pin)
+    _reap(procs[1:], dur + 30)
+    _reap(procs[:1], 1.0)
+    if not out.exists():
+        return {"error": "ping-pong did not complete"}
+    t0, t1, n = np.load(out)
+    return {"steps_per_s": n / (t1 - t0), "rtf": n * 0.05 / (t1 - t0), "steps": int(n)}
+
+
+def relay(env: dict, duration_s: float, node: Node, ex, E: int, S: int) -> dict:
+    """Peer of the live row: a 20 Hz source (element-wind-sized table, stamped on the wall-clock grid) and two
+    relay processes (forces-sized, then sensors-sized tables), no work, to this process's subscriber: the
+    same three hops as anemometer -> aero_forces -> structure -> subscriber. Latency = arrival - stamp."""
+    arrivals: list[tuple[float, float]] = []
+
+    def on(m):
+        arrivals.append((msgs.ns_from_stamp(m.header.stamp) * 1e-9, time.time()))
+
+    sub = node.create_subscription(PointCloud2, "/skewwind_bench/relay_out", on, qos.RELIABLE)
+    dur = duration_s + 20.0
+    procs = _peer_procs(env, [
+        ("relay", "/skewwind_bench/relay_b", "/skewwind_bench/relay_out", S, 6, "-", dur + 30),
+        ("relay", "/skewwind_bench/relay_a", "/skewwind_bench/relay_b", E, 6, "-", dur + 30),
+        ("source", "-", "/skewwind_bench/relay_a", E, 6, "-", dur)])
+    mon = StallMonitor()
+    try:
+        t_end = time.monotonic() + dur + 60.0
+        with mon:
+            while time.monotonic() < t_end and procs[2].poll() is None:
+                ex.spin_once(timeout_sec=0.01)
+                if arrivals and arrivals[-1][1] - arrivals[0][1] >= duration_s:
+                    break
+    finally:
+        for p in procs:
+            p.terminate()
+        _reap(procs, 10.0)
+        node.destroy_subscription(sub)
+    a = np.array(arrivals[20:]).reshape(-1, 2)
+    if a.shape[0] < 10:
+        return {"error": f"only {a.shape[0]} relay samples arrived"}
+    return latency_stats(a[:, 0], a[:, 1], mon)
+
+
+def _median(runs: list[dict], key: str) -> float:
+    vals = [r[key] for r in runs if key in r]
+    return float(np.median(vals)) if vals else float("nan")
+
+
+def _verdict(ok: bool) -> str:
+    return "met" if ok else "NOT met"
+
+
+def issue_rows(env: dict, tmp: Path, lin: Path, nl: Path, sim: float, sim_nl: float, live_s: float,
+               repeat: int, show) -> None:
+    """Issue 16's three twin rows, each against its peer in the same run (interleaved), median of
+    ``repeat`` runs; prints the aim and met / NOT met per row."""
+    cfg = load_twin_config(lin)
+    E, S = build_layout(cfg).n_elements, len(build_layout(cfg).sensors)
+    print(f"issue 16 rows (median of {repeat}; peers interleaved in the same run):")
+    lin_runs = [_pipeline(lin, env, "lockstep", sim, "linear", 100, False, tmp) for _ in range(repeat)]
+    for k, r in enumerate(lin_runs):
+        show(f"  run {k + 1}: lockstep linear, 4 processes, block 100", r)
+    rps = _pipeline(lin, env, "lockstep", sim, "linear", 100, True, tmp)
+    show("  (with per-sample topics on, 1 run)", rps)
+    m = _median(lin_runs, "rtf")
+    print(f"  LINEAR lockstep, per-sample topics off: rtf {m:.0f}x (with them on {rps.get('rtf', 0):.0f}x); "
+          f"aim >= 500x: {_verdict(m >= 500)}")
+    ratios, comp = [], []
+    for k in range(repeat):
+        pp = ping_pong(env, int(round(sim_nl / cfg.dt)), tmp, E)
+        show(f"  run {k + 1}: PEER two-process ping-pong (1x{E}x6 / 1x{E}x12)", pp)
+        r = _pipeline(nl, env, "lockstep", sim_nl, "nonlinear", 1, False, tmp, pin_chain=True)
+        show(f"  run {k + 1}: lockstep non-linear, 4 processes, pair on 1 CPU", r)
+        if "rtf" in r and "rtf" in pp:
+            ratios.append({"ratio": r["rtf"] / pp["rtf"]})
+        c = _pipeline(nl, env, "lockstep", sim_nl, "nonlinear", 0, False, tmp, composed=True)
+        show(f"  run {k + 1}: lockstep non-linear, composed ROS (1 process)", c)
+        comp.append(c)
+    mr, mc = _median(ratios, "ratio"), _median(comp, "rtf")
+    print(f"  NON-LINEAR per-step feedback: {100 * mr:.0f} % of the ping-pong's steps/s, aim >= 85 %: "
+          f"{_verdict(mr >= 0.85)}; composed ROS rtf {mc:.0f}x, aim >= 100x: {_verdict(mc >= 100)}")
+    lat = []
+    for k in range(repeat):
+        with bench_node(env) as (node, ex):
+            rel = relay(env, live_s, node, ex, E, S)
+        show(f"  run {k + 1}: PEER three-process relay, no work", rel)
+        r = _pipeline(lin, env, "live", sim, "linear", 1, True, tmp, live_s=live_s)
+        show(f"  run {k + 1}: live linear, 4 processes", r)
+        if "lat_p99_ms" in r and "lat_p99_ms" in rel:
+            lat.append({"ratio": r["lat_p99_ms"] / rel["lat_p99_ms"], "n": r["samples"]})
+    ml = _median(lat, "ratio")
+    n = min((x["n"] for x in lat), default=0)
+    print(f"  LIVE sample -> prediction p99: {ml:.2f}x the relay's p99 ({n}+ samples per run), aim <= 1.5x "
+          f"over >= 10,000 samples: {_verdict(ml <= 1.5 and n >= 10_000)}"
+          + ("" if n >= 10_000 else " (fewer samples than the aim asks: --live-s 520)"))
+
+
+def _all_rows(env: dict, tmp: Path, lin: Path, nl: Path, sim: float, sim_nl: float, live_s: float,
+              show) -> None:
+    """Every configuration once: in-process, lockstep (block sizes, composed, per-sample topics, per-step
+    baseline, non-linear), the machine's floor and live."""
+    show("in-process linear (Twin, no ROS)", in_process(lin, sim))
+    show("in-process non-linear (Twin, no ROS)", in_process(nl, sim_nl))
+    r20 = _pipeline(lin, env, "lockstep", sim, "linear", 20, False, tmp)
+    show("lockstep linear, 4 processes, block 20 (1 s)", r20)
+    r100 = _pipeline(lin, env, "lockstep", sim, "linear", 100, False, tmp)
+    show("lockstep linear, 4 processes, block 100 (5 s)", r100)
+    show("lockstep linear, block 100, composed ROS (1 process)",
+         _pipeline(lin, env, "lockstep", sim, "linear", 100, False, tmp, composed=True))
+    rps = _pipeline(lin, env, "lockstep", sim, "linear", 100, True, tmp)
+    show("lockstep linear, block 100 + per-sample sensor topics", rps)
+    sim_b = min(sim, 60.0)
+    lin_b = _cfg_file(tmp, spinup_s=0.0, duration_s=sim_b)
+    r1 = _pipeline(lin_b, env, "lockstep", sim_b, "linear", 1, False, tmp)
+    show("BASELINE lockstep linear, block 1 (per-step messages)", r1)
+    show("lockstep non-linear (per-step feedback), 4 processes, unpinned",
+         _pipeline(nl, env, "lockstep", sim_nl, "nonlinear", 1, False, tmp))
+    rnl = _pipeline(nl, env, "lockstep", sim_nl, "nonlinear", 1, False, tmp, pin_chain=True)
+    show("lockstep non-linear, 4 processes, aero+structure on 1 CPU", rnl)
+    show("lockstep non-linear, composed ROS (1 process)",
+         _pipeline(nl, env, "lockstep", sim_nl, "nonlinear", 0, False, tmp, composed=True))
+    show("FLOOR: plain 20 Hz sleep loop, no ROS (wake-up lateness)", timer_floor(min(live_s, 15.0)))
+    show("FLOOR: one OS-pipe hop between processes, 20 Hz, no ROS", pipe_hop_floor(min(live_s, 15.0)))
+    show("FLOOR: one bare rclpy hop, 20 Hz, no work", ros_hop_floor(env, live_s, tmp))
+    rl = _pipeline(lin, env, "live", sim, "linear", 1, True, tmp, live_s=live_s)
+    show("live linear, 4 processes: anemometer sample -> prediction", rl)
+    show("live linear, composed ROS (1 process)",
+         _pipeline(lin, env, "live", sim, "linear", 1, True, tmp, live_s=live_s, composed=True))
+    best = max(r.get("rtf", 0.0) for r in (r20, r100))
+    if r1.get("rtf"):
+        print(f"  ratio batched / per-step messages (lockstep linear): {best / r1['rtf']:.1f}x")
+    print("  (touched_pct: live samples a stall of the machine's CPUs overlapped; stalled_cpu_pct: share "
+          "of CPU time stalled)")
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog="skewwind bench twin", description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="shorter runs")
+    ap.add_argument("--issue", action="store_true", help="only issue 16's three rows against their peers")
+    ap.add_argument("--repeat", type=int, default=3, help="runs of each issue row (median)")
+    ap.add_argument("--live-s", type=float, default=None, help="seconds of each live run (default 30; "
+                    "the issue's 10,000 samples at 20 Hz: 520)")
     args = ap.parse_args(argv)
     try:
         # lazy: optional dependency (ImportError below)
@@ -241,7 +471,7 @@ def main(argv: list[str] | None = None) -> int:
         pass
     sim = 120.0 if args.quick else 600.0
     sim_nl = 30.0 if args.quick else 120.0
-    live_s = 10.0 if args.quick else 30.0
+    live_s = args.live_s or (10.0 if args.quick else 30.0)
 
     env = process_domain_lease().env()  # a domain no other run on this machine holds; loopback discovery
     env.update({"OPENBLAS_NUM_THREADS": "1", "PYTHONUNBUFFERED": "1"})
@@ -260,39 +490,9 @@ def main(argv: list[str] | None = None) -> int:
             txt = ", ".join(f"{k} {v:.3g}" if isinstance(v, float) else f"{k} {v}" for k, v in r.items())
             print(f"  {name:<58} {txt}", flush=True)
 
-        show("in-process linear (Twin, no ROS)", in_process(lin, sim))
-        show("in-process non-linear (Twin, no ROS)", in_process(nl, sim_nl))
-        r20 = _pipeline(lin, env, "lockstep", sim, "linear", 20, False, tmp)
-        show("lockstep linear, 4 processes, block 20 (1 s)", r20)
-        r100 = _pipeline(lin, env, "lockstep", sim, "linear", 100, False, tmp)
-        show("lockstep linear, 4 processes, block 100 (5 s)", r100)
-        show("lockstep linear, block 100, composed ROS (1 process)",
-             _pipeline(lin, env, "lockstep", sim, "linear", 100, False, tmp, composed=True))
-        rps = _pipeline(lin, env, "lockstep", sim, "linear", 100, True, tmp)
-        show("lockstep linear, block 100 + per-sample sensor topics", rps)
-        sim_b = min(sim, 60.0)
-        lin_b = _cfg_file(tmp, spinup_s=0.0, duration_s=sim_b)
-        r1 = _pipeline(lin_b, env, "lockstep", sim_b, "linear", 1, False, tmp)
-        show("BASELINE lockstep linear, block 1 (per-step messages)", r1)
-        show("lockstep non-linear (per-step feedback), 4 processes, unpinned",
-             _pipeline(nl, env, "lockstep", sim_nl, "nonlinear", 1, False, tmp))
-        rnl = _pipeline(nl, env, "lockstep", sim_nl, "nonlinear", 1, False, tmp, pin_chain=True)
-        show("lockstep non-linear, 4 processes, aero+structure on 1 CPU", rnl)
-        show("lockstep non-linear, composed ROS (1 process)",
-             _pipeline(nl, env, "lockstep", sim_nl, "nonlinear", 0, False, tmp, composed=True))
-        show("FLOOR: plain 20 Hz sleep loop, no ROS (wake-up lateness)", timer_floor(min(live_s, 15.0)))
-        show("FLOOR: one OS-pipe hop between processes, 20 Hz, no ROS", pipe_hop_floor(min(live_s, 15.0)))
-        show("FLOOR: one bare rclpy hop, 20 Hz, no work", ros_hop_floor(env, live_s, tmp))
-        rl = _pipeline(lin, env, "live", sim, "linear", 1, True, tmp, live_s=live_s)
-        show("live linear, 4 processes: anemometer sample -> prediction", rl)
-        show("live linear, composed ROS (1 process)",
-             _pipeline(lin, env, "live", sim, "linear", 1, True, tmp, live_s=live_s, composed=True))
-        best = max(r.get("rtf", 0.0) for r in (r20, r100))
-        if r1.get("rtf"):
-            print(f"  ratio batched / per-step messages (lockstep linear): {best / r1['rtf']:.1f}x")
-        print("  targets: linear lockstep >= 200x, non-linear >= 20x, live p99 <= 10 ms")
-        print("  (touched_pct: live samples a stall of the machine's CPUs overlapped; stalled_cpu_pct: share "
-              "of CPU time stalled)")
+        if not args.issue:
+            _all_rows(env, tmp, lin, nl, sim, sim_nl, live_s, show)
+        issue_rows(env, tmp, lin, nl, sim, sim_nl, live_s, max(1, args.repeat), show)
     return 0
 
 
