@@ -142,6 +142,25 @@ def _verdict(n: int, checks: list[tuple[np.ndarray, np.ndarray, str]]) -> Verdic
     return Verdict(ok, reason)
 
 
+def _within(x: np.ndarray, limit: float) -> bool:
+    """``|x| <= limit`` everywhere, by two reductions (no temporary array); False on NaN, inf or an empty
+    ``x`` (then the full check decides)."""
+    if not x.size:
+        return False
+    hi, lo = x.max(), x.min()
+    return bool(hi <= limit and -lo <= limit)
+
+
+def _squares_below(s: np.ndarray, limit: float) -> bool:
+    """``sqrt(s) <= limit`` everywhere for a sum of squares ``s``, with a margin of 1e-12 (the float
+    square root cannot then exceed ``limit``); False on NaN, inf or empty (the full check decides)."""
+    return bool(s.size and s.max() <= limit * limit * (1.0 - 1e-12))
+
+
+def _all_passed(n: int) -> Verdict:
+    return Verdict(np.ones(n, bool), "")
+
+
 def _nonfinite(a: np.ndarray) -> tuple[np.ndarray, np.ndarray, str]:
     return ~np.isfinite(a), np.where(np.isfinite(a), 0.0, np.nan), "non-finite value"
 
@@ -171,6 +190,13 @@ def wind_table(W: np.ndarray, lim: Limits) -> Verdict:
     W = np.asarray(W, float)
     n = W.shape[0]
     with np.errstate(invalid="ignore", over="ignore"):
+        # fast path (the common case, every row plausible): reductions only, the same verdict; NaN or inf
+        # anywhere fails a comparison and falls through to the full check
+        s = (W[..., 3] + W[..., 0]) ** 2 + W[..., 1] ** 2 + W[..., 2] ** 2
+        if (_squares_below(s, lim.wind_speed_mps) and W[..., 3].min() >= 0
+                and _within(W[..., 2], lim.wind_vertical_mps) and _within(W[..., 5], lim.wind_inclination_rad)
+                and _within(W[..., 4], 2 * np.pi)):
+            return _all_passed(n)
         total = np.sqrt((W[..., 3] + W[..., 0]) ** 2 + W[..., 1] ** 2 + W[..., 2] ** 2)
         w = np.abs(W[..., 2])
         th = np.abs(W[..., 5])
@@ -192,6 +218,9 @@ def loads(F: np.ndarray, lim: Limits) -> Verdict:
     """Gate element load rows ``F`` (n, E, 6) per unit length in Gs: forces [N/m] (0:3), moments [N m/m]
     (3:6)."""
     F = np.asarray(F, float)
+    # fast path, as above: every component within the smaller of the two limits (contiguous reductions)
+    if F.ndim == 3 and F.shape[2] == 6 and _within(F, min(lim.force_npm, lim.moment_nmpm)):
+        return _all_passed(F.shape[0])
     with np.errstate(invalid="ignore"):
         f, m = np.abs(F[..., :3]), np.abs(F[..., 3:6])
     return _verdict(F.shape[0], [
@@ -206,6 +235,9 @@ def responses(S: np.ndarray, lim: Limits) -> Verdict:
     [m] (3:6) in Gs (the layout of /skewwind/predicted/sensors)."""
     S = np.asarray(S, float)
     with np.errstate(invalid="ignore", over="ignore"):
+        if (_squares_below((S[..., :3] ** 2).sum(-1), lim.acceleration_mps2)  # fast path, as above
+                and _squares_below((S[..., 3:6] ** 2).sum(-1), lim.displacement_m)):
+            return _all_passed(S.shape[0])
         a = np.linalg.norm(S[..., :3], axis=-1)
         d = np.linalg.norm(S[..., 3:6], axis=-1)
     return _verdict(S.shape[0], [

@@ -185,3 +185,38 @@ def test_alarm_from_a_past_fault_clears_within_the_window(cfg, layout):
     levels, _h = _flutter_levels(c, layout, buf, wind, feed, 10)   # 50 s
     assert "ERROR" in {lv for t, lv in levels if t < 10}
     assert {lv for t, lv in levels if t >= 6 + 10 + 10} == {"OK"}, levels
+
+
+def test_gates_shortcut_for_all_plausible_rows_never_hides_a_bad_value(storm):
+    """The gates' shortcut for the common case (every row plausible, found by reductions only) gives the full
+    check's verdict: one bad value in any column of one row is still found in that row, and a value exactly
+    at a limit still passes."""
+    from skewwind_ros.twin import gates
+
+    lim = gates.Limits()
+    nan, inf, up = float("nan"), float("inf"), 1.0001
+    T = storm[1][:6]
+    bad = {0: [nan, inf, lim.wind_speed_mps], 1: [nan, -inf, lim.wind_speed_mps + 1.0],
+           2: [nan, up * lim.wind_vertical_mps, -up * lim.wind_vertical_mps], 3: [nan, -1e-9, inf],
+           4: [nan, 2 * np.pi + 1e-9, -2 * np.pi - 1e-9],
+           5: [nan, up * lim.wind_inclination_rad, -up * lim.wind_inclination_rad]}
+    for c, vals in bad.items():
+        for x in vals:
+            X = T.copy()
+            X[4, 11, c] = x
+            v = gates.wind_table(X, lim)
+            assert list(v.ok) == [True] * 4 + [False, True] and "sample 4 of 6" in v.reason, (c, x)
+    X = T.copy()
+    X[2, 3, 2], X[3, 3, 5], X[1, 0, 4] = lim.wind_vertical_mps, -lim.wind_inclination_rad, 2 * np.pi
+    assert gates.wind_table(X, lim).all_ok                       # at the limits: plausible
+    for gate, limits in ((gates.loads, [lim.force_npm] * 3 + [lim.moment_nmpm] * 3),
+                         (gates.responses, [lim.acceleration_mps2] * 3 + [lim.displacement_m] * 3)):
+        for c in range(6):
+            for x in (nan, inf, -inf, up * limits[c], -up * limits[c]):
+                X = np.full((3, 4, 6), 0.1)
+                X[1, 2, c] = x
+                v = gate(X, lim)
+                assert list(v.ok) == [True, False, True] and v.reason, (gate.__name__, c, x)
+    F = np.zeros((2, 3, 6))
+    F[0, 1, :3], F[1, 2, 3:] = -lim.force_npm, lim.moment_nmpm
+    assert gates.loads(F, lim).all_ok
