@@ -29,6 +29,7 @@ Public names
 
 from __future__ import annotations
 
+import array
 from collections.abc import Mapping, Sequence
 import json
 import math
@@ -103,21 +104,52 @@ def table_to_cloud(table: np.ndarray, fields: Sequence[str], t_ns: int, frame_id
     if a.ndim != 3 or a.shape[2] != len(fields):
         raise ValueError(f"table must have shape (T, N, {len(fields)}) for fields {list(fields)}, "
                          f"got {a.shape}")
-    if not np.all(np.isfinite(a)):
+    if not _all_finite(a):
         bad = np.argwhere(~np.isfinite(a))[0]
         raise ValueError(f"table has a non-finite value at (row, item, field)=({bad[0]}, {bad[1]}, "
                          f"{fields[bad[2]]!r}); refusing to publish NaN/inf")
     m = PointCloud2()
     m.header = _header(t_ns, frame_id)
     m.height, m.width = int(a.shape[0]), int(a.shape[1])
-    m.fields = [PointField(name=str(n), offset=8 * k, datatype=PointField.FLOAT64, count=1)
-                for k, n in enumerate(fields)]
+    m.fields = _point_fields(fields)
     m.is_bigendian = False
     m.point_step = 8 * len(fields)
     m.row_step = m.point_step * m.width
     m.is_dense = True
-    m.data = a.tobytes()
+    _set_data(m, a)
     return m
+
+
+#: the PointField descriptions of each field tuple, built once (a PointField costs ~4 us to build, more
+#: than packing a one-row table): every message gets its own list of the shared, never modified, fields
+_POINT_FIELDS: dict[tuple[str, ...], tuple[PointField, ...]] = {}
+
+
+def _point_fields(fields: Sequence[str]) -> list[PointField]:
+    key = tuple(str(n) for n in fields)
+    pf = _POINT_FIELDS.get(key)
+    if pf is None:
+        pf = _POINT_FIELDS[key] = tuple(PointField(name=n, offset=8 * k, datatype=PointField.FLOAT64, count=1)
+                                        for k, n in enumerate(key))
+    return list(pf)
+
+
+def _all_finite(a: np.ndarray) -> bool:
+    """Every value of ``a`` finite: a finite sum proves it (one reduction, no temporary array); a sum that is
+    not finite (a NaN/inf, or finite values that overflow) is decided value by value."""
+    with np.errstate(over="ignore", invalid="ignore"):
+        return bool(np.isfinite(a.sum())) or bool(np.isfinite(a).all())
+
+
+def _set_data(m: PointCloud2, a: np.ndarray) -> None:
+    """``m.data`` = the bytes of the C-contiguous array ``a``, copied once (``a.tobytes()`` through the
+    generated setter copies them twice); with ROS_PYTHON_CHECK_FIELDS=1 the checking setter is used."""
+    buf = array.array("B")
+    buf.frombytes(memoryview(a).cast("B"))
+    if getattr(m, "_check_fields", True):
+        m.data = buf
+    else:
+        m._data = buf
 
 
 def cloud_to_table(msg: PointCloud2, fields: Sequence[str] | None = None, width: int | None = None,
@@ -142,7 +174,7 @@ def cloud_to_table(msg: PointCloud2, fields: Sequence[str] | None = None, width:
         raise ValueError(f"inconsistent cloud: {len(msg.data)} bytes for {msg.height}x{msg.width}x{c} "
                          "float64")
     a = np.frombuffer(msg.data, dtype="<f8").reshape(msg.height, msg.width, c)
-    if not np.all(np.isfinite(a)):
+    if not _all_finite(a):
         bad = np.argwhere(~np.isfinite(a))[0]
         raise ValueError(f"non-finite value at (row, item, field)=({bad[0]}, {bad[1]}, {names[bad[2]]!r})")
     a.flags.writeable = False  # a view of the message: several in-process subscribers may share it
