@@ -80,7 +80,7 @@ class FlutterStage:
         self.fc = cfg.flutter
         self.per_s = max(1, int(round(1.0 / cfg.dt)))
         self.win = max(1, int(round(self.fc.window_s / cfg.dt)))
-        self.sum_u: deque[tuple[int, np.ndarray]] = deque()  # (step, girder-mean wind vector in Gs)
+        self.sum_u: deque[tuple[int, float, float, float]] = deque()  # (step, girder-mean wind in Gs)
         self.acc = np.zeros(3)  # running sum of the window's wind vectors
         if polar is None:
             polar = self._compute_polar()
@@ -131,16 +131,26 @@ class FlutterStage:
             T = np.asarray(T_GwGs(elem[r, :, 4], elem[r, :, 5]))             # (E, 3, 3) Gs -> Gw
             vw = np.concatenate([(elem[..., 3] + elem[..., 0])[..., None], elem[..., 1:3]], -1)
             vbar = np.einsum("eji,tej->ti", T, vw) / elem.shape[1]           # (n, 3) in Gs
+        # the running sum in Python floats (the same IEEE additions, in the same order, as on a (3,) array;
+        # a per-row numpy call cost more than the sums), the window's rows as (step, x, y, z)
+        rows = vbar.tolist() if vbar is not None else []
+        okl = ok.tolist()
+        sx, sy, sz = self.acc.tolist()
+        win, per_s, sum_u = self.win, self.per_s, self.sum_u
         for i in range(n):
             k = k0 + i
-            if ok[i]:
-                self.sum_u.append((k, vbar[i]))
-                self.acc += vbar[i]
-            while self.sum_u and self.sum_u[0][0] <= k - self.win:
-                self.acc -= self.sum_u.popleft()[1]
-            if (k + 1) % self.per_s == 0 and self.sum_u:
+            if okl[i]:
+                x, y, z = rows[i]
+                sum_u.append((k, x, y, z))
+                sx, sy, sz = sx + x, sy + y, sz + z
+            while sum_u and sum_u[0][0] <= k - win:
+                _k, x, y, z = sum_u.popleft()
+                sx, sy, sz = sx - x, sy - y, sz - z
+            if (k + 1) % per_s == 0 and sum_u:
                 self._k = k
-                out.append((k * dt_ns, self.status(self.acc / len(self.sum_u))))
+                self.acc = np.array([sx, sy, sz])
+                out.append((k * dt_ns, self.status(self.acc / len(sum_u))))
+        self.acc = np.array([sx, sy, sz])
         return out
 
     def status(self, v_mean_Gs: np.ndarray) -> FlutterStatus:
@@ -151,8 +161,11 @@ class FlutterStage:
         time); in between, for a homogeneous field, ``U_cr`` and the critical mode's damping are those of the
         last solve and the margin is ``U_cr / U_mean`` (exact in the speed for a fixed direction).
         """
-        az = math.radians(float(self.layout.bridge.gs_azimuth_deg))
-        v_enu = np.asarray(T_EnuGs(az)) @ v_mean_Gs
+        if getattr(self, "_T_EnuGs", None) is None:  # the bridge's Gs -> ENU rotation, once
+            self._az = math.radians(float(self.layout.bridge.gs_azimuth_deg))
+            self._T_EnuGs = np.asarray(T_EnuGs(self._az))
+        az = self._az
+        v_enu = self._T_EnuGs @ v_mean_Gs
         U, d_from, incl = (float(np.asarray(x).reshape(-1)[0]) for x in meteo_from_enu_vector(v_enu))
         beta = float(beta_G_from_meteo(d_from, az))
         applicable = U >= self.fc.min_speed_mps
