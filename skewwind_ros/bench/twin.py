@@ -241,11 +241,12 @@ _PEER_CHILD = """
 import sys, time, numpy as np, rclpy
 from skewwind_ros import msgs
 from skewwind_ros.msgs import PointCloud2, qos
-from skewwind_ros.nodes.runtime import spin, StopFlag
+from skewwind_ros.nodes.runtime import spin, StopFlag, install_signal_handlers
 role, sub_t, pub_t, width, nf, out, dur = sys.argv[1:8]
 width, nf, dur = int(width), int(nf), float(dur)
 q = qos.LOCKSTEP if role in ("ping", "pong") else qos.RELIABLE
-rclpy.init(); node = rclpy.create_node("bench_peer_" + role); stop = StopFlag()
+rclpy.init(signal_handler_options=rclpy.signals.SignalHandlerOptions.NO)
+node = rclpy.create_node("bench_peer_" + role); stop = StopFlag(); install_signal_handlers(stop)
 pub = node.create_publisher(PointCloud2, pub_t, q)
 fields = [f"c{k}" for k in range(nf)]
 tab = np.zeros((1, width, nf))
@@ -256,7 +257,7 @@ if role == "source":
     time.sleep(1.0)
     dt = 50_000_000
     k = time.time_ns() // dt + 1
-    while time.time() < end:
+    while time.time() < end and not stop:
         time.sleep(max(0.0, (k * dt + 300_000 - time.time_ns()) * 1e-9))
         pub.publish(msgs.table_to_cloud(tab, fields, k * dt, "bridge"))
         k = max(k + 1, time.time_ns() // dt)
@@ -276,7 +277,7 @@ else:
         t0 = time.time(); rec.append(t0)
         pub.publish(msgs.table_to_cloud(tab, fields, 1, "bridge"))
     spin([node], stop, until=lambda: time.time() > end)
-    if role == "ping":
+    if role == "ping" and len(rec) > n_steps:
         np.save(out.split(":")[1], np.array([rec[0], rec[-1], len(rec) - 1]))
 node.destroy_node(); rclpy.shutdown()
 """
@@ -362,6 +363,10 @@ def relay(env: dict, duration_s: float, node: Node, ex, E: int, S: int) -> dict:
     return latency_stats(a[:, 0], a[:, 1], mon)
 
 
+#: issue 16's rows of the twin (``--rows``)
+ISSUE_ROWS = ("linear", "nonlinear", "live")
+
+
 def _median(runs: list[dict], key: str) -> float:
     vals = [r[key] for r in runs if key in r]
     return float(np.median(vals)) if vals else float("nan")
@@ -372,12 +377,21 @@ def _verdict(ok: bool) -> str:
 
 
 def issue_rows(env: dict, tmp: Path, lin: Path, nl: Path, sim: float, sim_nl: float, live_s: float,
-               repeat: int, show) -> None:
-    """Issue 16's three twin rows, each against its peer in the same run (interleaved), median of
-    ``repeat`` runs; prints the aim and met / NOT met per row."""
+               repeat: int, show, which: tuple[str, ...] = ISSUE_ROWS) -> None:
+    """Issue 16's three twin rows (``which``), each against its peer in the same run (interleaved), median
+    of ``repeat`` runs; prints the aim and met / NOT met per row."""
     cfg = load_twin_config(lin)
     E, S = build_layout(cfg).n_elements, len(build_layout(cfg).sensors)
     print(f"issue 16 rows (median of {repeat}; peers interleaved in the same run):")
+    if "linear" in which:
+        _linear_row(env, tmp, lin, sim, repeat, show)
+    if "nonlinear" in which:
+        _nonlinear_row(env, tmp, nl, sim_nl, repeat, show, cfg.dt, E)
+    if "live" in which:
+        _live_row(env, tmp, lin, sim, live_s, repeat, show, E, S)
+
+
+def _linear_row(env: dict, tmp: Path, lin: Path, sim: float, repeat: int, show) -> None:
     lin_runs = [_pipeline(lin, env, "lockstep", sim, "linear", 100, False, tmp) for _ in range(repeat)]
     for k, r in enumerate(lin_runs):
         show(f"  run {k + 1}: lockstep linear, 4 processes, block 100", r)
@@ -386,9 +400,13 @@ def issue_rows(env: dict, tmp: Path, lin: Path, nl: Path, sim: float, sim_nl: fl
     m = _median(lin_runs, "rtf")
     print(f"  LINEAR lockstep, per-sample topics off: rtf {m:.0f}x (with them on {rps.get('rtf', 0):.0f}x); "
           f"aim >= 500x: {_verdict(m >= 500)}")
+
+
+def _nonlinear_row(env: dict, tmp: Path, nl: Path, sim_nl: float, repeat: int, show, dt: float,
+                   E: int) -> None:
     ratios, comp = [], []
     for k in range(repeat):
-        pp = ping_pong(env, int(round(sim_nl / cfg.dt)), tmp, E)
+        pp = ping_pong(env, int(round(sim_nl / dt)), tmp, E)
         show(f"  run {k + 1}: PEER two-process ping-pong (1x{E}x6 / 1x{E}x12)", pp)
         r = _pipeline(nl, env, "lockstep", sim_nl, "nonlinear", 1, False, tmp, pin_chain=True)
         show(f"  run {k + 1}: lockstep non-linear, 4 processes, pair on 1 CPU", r)
@@ -400,6 +418,10 @@ def issue_rows(env: dict, tmp: Path, lin: Path, nl: Path, sim: float, sim_nl: fl
     mr, mc = _median(ratios, "ratio"), _median(comp, "rtf")
     print(f"  NON-LINEAR per-step feedback: {100 * mr:.0f} % of the ping-pong's steps/s, aim >= 85 %: "
           f"{_verdict(mr >= 0.85)}; composed ROS rtf {mc:.0f}x, aim >= 100x: {_verdict(mc >= 100)}")
+
+
+def _live_row(env: dict, tmp: Path, lin: Path, sim: float, live_s: float, repeat: int, show, E: int,
+              S: int) -> None:
     lat = []
     for k in range(repeat):
         with bench_node(env) as (node, ex):
@@ -458,6 +480,8 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog="skewwind bench twin", description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="shorter runs")
     ap.add_argument("--issue", action="store_true", help="only issue 16's three rows against their peers")
+    ap.add_argument("--rows", default=",".join(ISSUE_ROWS),
+                    help=f"issue rows to run, comma-separated (default all: {','.join(ISSUE_ROWS)})")
     ap.add_argument("--repeat", type=int, default=3, help="runs of each issue row (median)")
     ap.add_argument("--live-s", type=float, default=None, help="seconds of each live run (default 30; "
                     "the issue's 10,000 samples at 20 Hz: 520)")
@@ -492,7 +516,11 @@ def main(argv: list[str] | None = None) -> int:
 
         if not args.issue:
             _all_rows(env, tmp, lin, nl, sim, sim_nl, live_s, show)
-        issue_rows(env, tmp, lin, nl, sim, sim_nl, live_s, max(1, args.repeat), show)
+        which = tuple(r.strip() for r in args.rows.split(",") if r.strip())
+        unknown = sorted(set(which) - set(ISSUE_ROWS))
+        if unknown:
+            ap.error(f"unknown --rows {unknown}; choose from {list(ISSUE_ROWS)}")
+        issue_rows(env, tmp, lin, nl, sim, sim_nl, live_s, max(1, args.repeat), show, which)
     return 0
 
 
