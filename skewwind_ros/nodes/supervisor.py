@@ -57,6 +57,13 @@ from skewwind_ros.nodes.dds_profile import loopback_overrides
 CONFIG_ERROR = 2
 #: a node process prints this line (and its node names) once its configuration is accepted
 READY_LINE = "[skewwind] nodes ready (configuration accepted)"
+#: glibc malloc settings of every node process (unless the environment sets GLIBC_TUNABLES): blocks up to
+#: 16 MiB from the heap and freed memory kept up to 64 MiB, so the ~1 MB buffers of every block table
+#: (packing, middleware serialisation, deserialisation) reuse memory instead of a fresh mmap each; glibc's
+#: 128 kB default maps and unmaps each one, and on this virtual machine the page faults of that cost more
+#: than the copies (serialising a 100 x 200 x 6 table 1.4 -> 0.24 ms CPU, deserialising 1.8 -> 0.26 ms;
+#: BENCHMARKS.md ``## twin``). Memory only: no result changes
+NODE_MALLOC_TUNABLES = "glibc.malloc.mmap_threshold=16777216:glibc.malloc.trim_threshold=67108864"
 
 
 def usable_cpus() -> list[int]:
@@ -221,6 +228,7 @@ class Supervisor:
         # for the small matrix products of a twin step
         self.env.setdefault("OPENBLAS_NUM_THREADS", "1")
         self.env.setdefault("OMP_NUM_THREADS", "1")
+        self.env.setdefault("GLIBC_TUNABLES", NODE_MALLOC_TUNABLES)
         self.echo = echo
         self.procs = {n.name: _Proc(n) for n in config.nodes}
         self.events: list[str] = []

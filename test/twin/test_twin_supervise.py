@@ -210,3 +210,24 @@ def test_nodes_do_not_outlive_a_killed_supervisor(tmp_path):
     finally:
         if parent.poll() is None:
             parent.kill()
+
+
+@pytest.mark.timeout(60)
+def test_node_processes_get_the_malloc_tunables_unless_the_environment_sets_them():
+    """Every node process runs with NODE_MALLOC_TUNABLES (large tables reuse heap memory); a GLIBC_TUNABLES
+    of the user's own is left as it is."""
+    from skewwind_ros.nodes.supervisor import NODE_MALLOC_TUNABLES
+
+    show = ("import os, time; print('tunables', os.environ.get('GLIBC_TUNABLES'), flush=True); "
+            "time.sleep(30)")
+    for env, want in (({}, NODE_MALLOC_TUNABLES), ({"GLIBC_TUNABLES": "glibc.malloc.arena_max=2"},
+                                                   "glibc.malloc.arena_max=2")):
+        out = io.StringIO()
+        sup = Supervisor(_spec([{"name": "p", "cmd": [sys.executable, "-c", show]}]),
+                         env={"PATH": os.environ["PATH"], **env}, echo=out)
+        sup.start()
+        try:
+            assert _wait(lambda out=out: "tunables" in out.getvalue())
+            assert f"tunables {want}" in out.getvalue()
+        finally:
+            sup.stop()
