@@ -11,6 +11,13 @@ lateness of a plain 20 Hz sleep loop, one inter-process hop through an OS pipe, 
 20 Hz, and, during each live
 run, the CPU stalls seen by a real-time monitor on every CPU (``touched_pct``: samples whose interval a stall
 overlapped; ``p99_untouched_ms``: the p99 of the others).
+
+Issue 16's rows (``--issue`` alone, or after the rows above), each against the peer the issue names,
+measured in the same run and interleaved, median of ``--repeat`` runs, with the aim and met / NOT met:
+linear lockstep with per-sample topics off (>= 500x; the figure with them on beside it); the non-linear
+per-step feedback against a two-process ping-pong of the same message sizes (>= 85 % of its steps/s) and
+the composed ROS mode (>= 100x); the live sample -> prediction p99 against a three-process relay of the
+same messages with no work (<= 1.5x, over >= 10,000 samples per run: ``--live-s 520``).
 """
 
 from __future__ import annotations
