@@ -6,19 +6,22 @@ Used by ``skewwind estimate`` and the ``state_estimator`` node, so both run the 
 from __future__ import annotations
 
 from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass
+import time
 
 import numpy as np
 
-from skewwind_ros.estimation.kalman import fit_load_scale
+from skewwind_ros.estimation.kalman import SteadyStateFilter, fit_load_scale
 from skewwind_ros.estimation.loads import (
     LoadModel,
     buffeting_load_model,
     flat_load_model,
     unknown_input_load_model,
 )
-from skewwind_ros.estimation.model import EstimatorModel
+from skewwind_ros.estimation.model import EstimatorModel, twin_parts
 
-__all__ = ["VARIANTS", "base_load_model", "model_factory", "initial_flat_level", "fitted_scale"]
+__all__ = ["VARIANTS", "base_load_model", "model_factory", "initial_flat_level", "fitted_scale",
+           "PreparedFilter", "prepare_filter"]
 
 #: ``buffeting``: the physics load model (or ``flat`` + fitted level without wind); ``unknown-input``: the
 #: augmented filter with (leaky) random-walk loads.
@@ -70,3 +73,57 @@ def fitted_scale(make: Callable[[float], EstimatorModel], y: np.ndarray, keep: S
     s0 = initial_flat_level(make, y, keep)
     lg = np.log10(s0)
     return fit_load_scale(make, y, keep, decades=(lg - 1.0, lg + 1.0), n_grid=5, refine=2)
+
+
+@dataclass
+class PreparedFilter:
+    """Everything the ``state_estimator`` node swaps in at once for one mean-wind state.
+
+    ``model`` and its solved filter ``kf`` (the model's stationary covariance cached on it), the mean wind
+    ``(U [m/s], direction_from [deg])``, the output rows and steady-state standard deviations of the virtual
+    sensors (``rows_v (6 n_v, n)``: acceleration x3 then displacement x3 per sensor, Gs) and of the girder
+    nodes (``rows_n (6 N, n)``, displacement and rotation, Gs), and the wall time it took [s].
+    """
+
+    model: EstimatorModel
+    kf: SteadyStateFilter
+    wind: tuple
+    rows_v: np.ndarray
+    std_v: np.ndarray
+    rows_n: np.ndarray
+    std_n: np.ndarray
+    seconds: float
+
+
+def prepare_filter(cfg, layout, sensors: Sequence, virtual: Sequence, noise_std: Mapping[str, float],
+                   make_stage: Callable, storm_of: Callable,
+                   progress: Callable[[str], None] | None = None) -> PreparedFilter:
+    """Build the model at the mean wind of the twin config ``cfg`` and solve its filter (seconds to a
+    minute on the default bridge: the Riccati solution); what the node runs in its solver process.
+
+    ``make_stage(cfg, layout)`` is the twin's structure stage and ``storm_of(cfg, layout)`` its storm
+    (passed in: this package does not import the twin); ``progress(stage)`` is told each stage.
+    """
+    say = progress or (lambda _s: None)
+    t0 = time.perf_counter()
+    say("structure and aeroelastic terms")
+    parts = twin_parts(make_stage(cfg, layout))
+    say("buffeting load model")
+    make = model_factory(parts, base_load_model(parts, storm_of(cfg, layout)), sensors, cfg.dt, noise_std)
+    model = make(1.0)
+    say("discretisation")
+    _ = model.discrete
+    say(f"Riccati equation ({model.n} states, {len(model.channels)} channels)")
+    kf = SteadyStateFilter(model)
+    say("stationary covariance")
+    try:
+        model.prior_covariance()  # cached on the model: the node's state bound, without a solve there
+    except ValueError:
+        pass
+    acc = model.rows(virtual, "acceleration", "Gs").reshape(-1, 3, model.n)
+    dis = model.rows(virtual, "displacement", "Gs").reshape(-1, 3, model.n)
+    rows_v = np.concatenate([acc, dis], axis=1).reshape(-1, model.n)
+    rows_n = model.node_rows("displacement")
+    wind = (float(cfg.wind.get("U", 0.0)), float(cfg.wind.get("direction_from_deg", 0.0)))
+    return PreparedFilter(model, kf, wind, rows_v, kf.std(rows_v).reshape(-1, 6), rows_n,
+                          kf.std(rows_n).reshape(-1, 6), time.perf_counter() - t0)

@@ -17,9 +17,16 @@ sensor's axes) and ``/skewwind/gnss/<id>`` (PointStamped in ``bridge``) topics o
 
 Samples are put on the model's time grid (stamps rounded to the nearest ``dt``); a grid row is processed
 once every live channel has it, or ``late_s`` of stream time after it (then what is missing is missing).
-When the anemometers' mean wind over ``wind_window_s`` moves more than ``wind_tolerance_mps`` or
-``wind_tolerance_deg`` from the model's, the model (aeroelastic terms, load model, Riccati solution) is
-rebuilt in a worker thread and swapped in with the state kept.
+The model (aeroelastic terms, load model, discretisation, Riccati solution: 5-70 s on the default bridge
+on a loaded machine) is prepared in a solver process (:mod:`skewwind_ros.estimation.background`: scipy's
+Riccati solver holds the GIL, a thread would stop the executor too): the node comes up at once, WARNs
+``model`` "preparing the filter" with the stage, the seconds so far and the samples waiting, keeps the
+samples that arrive meanwhile (up to ``MAX_WAITING_S`` of stream; beyond, the oldest are dropped and counted
+on ``input``) and estimates them all once the gain is ready. When the anemometers' mean wind over
+``wind_window_s`` moves more than ``wind_tolerance_mps`` or ``wind_tolerance_deg`` from the model's, the
+model is prepared again in the background while the old gain keeps estimating, and swapped in between two
+samples with the state kept (a failed re-solve keeps the model and is not retried until the wind moves
+again).
 """
 
 from __future__ import annotations
@@ -32,9 +39,9 @@ import numpy as np
 
 from skewwind_ros import msgs
 from skewwind_ros.contract import ESTIMATED_NODES_TOPIC, ESTIMATED_SENSORS_TOPIC, TABLES, sensor_topic
-from skewwind_ros.estimation import SteadyStateFilter
-from skewwind_ros.estimation.build import base_load_model, model_factory
-from skewwind_ros.estimation.model import make_sensor, twin_parts
+from skewwind_ros.estimation.background import BackgroundCall
+from skewwind_ros.estimation.build import PreparedFilter, prepare_filter
+from skewwind_ros.estimation.model import make_sensor
 from skewwind_ros.estimation.stream import StreamingEstimator
 from skewwind_ros.msgs import Imu, PointCloud2, PointStamped, Vector3Stamped, qos
 from skewwind_ros.nodes.parameters import param
@@ -45,6 +52,9 @@ from skewwind_ros.twin import StructureStage, build_layout
 from skewwind_ros.twin.wind_stage import storm_of
 
 _KIND_MSG = {"accelerometer": Imu, "gnss": PointStamped}
+#: Stream time of samples that may wait for the filter (its first gain, or a row missing a channel) [s];
+#: beyond it the oldest is dropped and counted on ``input`` (12,000 rows of 39 floats at 20 Hz: 3.7 MB).
+MAX_WAITING_S = 600.0
 
 
 def _virtual(bridge, spec: str, measured: list) -> list:
@@ -83,24 +93,22 @@ class StateEstimatorNode(TwinNode):
         self.virtual = _virtual(br, p["virtual_sensors"], [s for s in br.sensors if s.kind in _KIND_MSG])
         self.noise = {"accelerometer": p["noise_acceleration_mps2"], "gnss": p["noise_gnss_m"]}
         self.dt_ns = self.cfg.dt_ns
-        self._build_lock = threading.Lock()
-        self._built: tuple | None = None
-        self._building = False
-        model, kf, self.model_wind = self._build(self.cfg)
         lim = self.gate_limits("acceleration_mps2", "displacement_m")
-        gate = [lim.acceleration_mps2 if c.kind == "accelerometer" else lim.displacement_m
-                for c in model.channels]
-        n_win = max(2, int(round(p["nis_window_s"] / self.cfg.dt)))
-        self.est = StreamingEstimator(model, int(round(p["dead_after_s"] / self.cfg.dt)), n_win,
-                                      p["nis_confidence"], p["mean_tau_s"], gate, kf=kf,
-                                      nis_tolerance=p["nis_tolerance"])
-        self._outputs(model)
+        self._gate = [lim.acceleration_mps2 if s.kind == "accelerometer" else lim.displacement_m
+                      for s in self.sensors for _a in range(3)]
+        self.est: StreamingEstimator | None = None  # until the first gain is ready (solver process)
+        self.model_wind: tuple | None = None
+        self._solver: BackgroundCall | None = None
+        self._solving_for: tuple = ()
+        self._failed_wind: tuple | None = None
         self.col = {(s.id, a): j for j, (s, a) in enumerate((s, a) for s in self.sensors for a in range(3))}
         self._rows: dict[int, np.ndarray] = {}
+        self._max_waiting = int(round(MAX_WAITING_S / self.cfg.dt))
         self._last_k: int | None = None
         self._newest_k: int | None = None
         self._wind: deque = deque()
         self._lock = threading.Lock()
+        self._start_solve(self.cfg)
         st = qos.stream(self.mode)
         self.pub_sensors = self.create_publisher(PointCloud2, ESTIMATED_SENSORS_TOPIC, st)
         self.pub_nodes = self.create_publisher(PointCloud2, ESTIMATED_NODES_TOPIC, st)
@@ -117,41 +125,94 @@ class StateEstimatorNode(TwinNode):
             self.subs.append(self.stream_subscription(Vector3Stamped, topic, self._wind_cb(guard), sq,
                                                       item="input"))
         self._n_done = 0
-        self.health.ok("sensors", f"{len(self.sensors)} sensors ({len(model.channels)} channels) live")
-        self.get_logger().info(f"estimating {model.n} states from {len(model.channels)} channels at "
-                               f"{1 / self.cfg.dt:g} Hz; {len(self.virtual)} virtual sensors")
+        self.health.ok("sensors", f"{len(self.sensors)} sensors ({len(self.col)} channels) live")
+        self._report_preparing()
         self._timer = self.create_timer(p["flush_period_s"], self._flush, clock=self._steady)
 
     # ------------------------------------------------------------------------------------------- model
-    def _build(self, cfg):
-        """(model, solved filter, (U, direction_from_deg)) at the mean wind of ``cfg`` (seconds: a
-        Riccati solution)."""
-        L = self.layout
-        parts = twin_parts(StructureStage(cfg, L))
-        make = model_factory(parts, base_load_model(parts, storm_of(cfg, L)), self.sensors, cfg.dt,
-                             self.noise)
-        model = make(1.0)
-        kf = SteadyStateFilter(model)
-        U, d = cfg.wind.get("U"), cfg.wind.get("direction_from_deg")
-        self.health.ok("model", f"mean wind {U} m/s from {d} deg: {model.nm} modes, Riccati solved",
-                       {"U_mps": U, "warnings": len(kf.warnings)})
-        for w in kf.warnings:
-            self.health.fault("model", w)
-        return model, kf, (float(cfg.wind.get("U", 0.0)), float(cfg.wind.get("direction_from_deg", 0.0)))
+    def _start_solve(self, cfg) -> None:
+        """Build the model at the mean wind of ``cfg`` and solve its filter in a solver process
+        (:class:`~skewwind_ros.estimation.background.BackgroundCall`): the executor goes on meanwhile."""
+        self._solving_for = (float(cfg.wind.get("U", 0.0)), float(cfg.wind.get("direction_from_deg", 0.0)))
+        self._solver = BackgroundCall(prepare_filter, cfg, self.layout, self.sensors, self.virtual,
+                                      self.noise, StructureStage, storm_of, name="state_estimator_solver")
 
-    def _outputs(self, model) -> None:
-        kf = self.est.kf
-        acc = model.rows(self.virtual, "acceleration", "Gs").reshape(-1, 3, model.n)
-        dis = model.rows(self.virtual, "displacement", "Gs").reshape(-1, 3, model.n)
-        self.rows_v = np.concatenate([acc, dis], axis=1).reshape(-1, model.n)  # per sensor: a x3, d x3
-        self.std_v = kf.std(self.rows_v).reshape(-1, 6)
-        self.rows_n = model.node_rows("displacement")
-        self.std_n = kf.std(self.rows_n).reshape(-1, 6)
+    def _poll_solver(self) -> None:
+        s = self._solver
+        if s is None or not s.poll():
+            return
+        self._solver = None
+        U, d = self._solving_for
+        if s.error is not None:
+            if self.est is None:  # no filter at all: a real, lasting error (no retry loop)
+                self.health.fault("model", f"preparing the filter at U = {U} m/s from {d} deg failed: "
+                                  f"{s.error}; no estimates", {"preparing": False}, error=True)
+            else:
+                self._failed_wind = (U, d)
+                self.health.fault("model", f"re-solve at U = {U:.1f} m/s from {d:.0f} deg failed (model "
+                                  f"kept): {s.error}")
+            return
+        self._swap(s.result, s.seconds)
+
+    def _swap(self, prep: PreparedFilter, seconds: float) -> None:
+        """Use a prepared filter from now on, all of it at once (between two samples: the executor is the
+        only thread that processes samples)."""
+        first = self.est is None
+        if first:
+            n_win = max(2, int(round(self.p["nis_window_s"] / self.cfg.dt)))
+            self.est = StreamingEstimator(prep.model, int(round(self.p["dead_after_s"] / self.cfg.dt)), n_win,
+                                          self.p["nis_confidence"], self.p["mean_tau_s"], self._gate,
+                                          kf=prep.kf, nis_tolerance=self.p["nis_tolerance"])
+        else:
+            self.est.set_model(prep.model, prep.kf)
+        self.rows_v, self.std_v, self.rows_n, self.std_n = prep.rows_v, prep.std_v, prep.rows_n, prep.std_n
+        self.model_wind = prep.wind
+        self._failed_wind = None
+        U, d = prep.wind
+        self.health.ok("model", f"mean wind {U} m/s from {d} deg: {prep.model.nm} modes, Riccati solved "
+                       f"in {seconds:.1f} s (solver process)",
+                       {"U_mps": U, "warnings": len(prep.kf.warnings), "prepared_s": round(seconds, 2),
+                        "preparing": False})
+        for w in prep.kf.warnings:
+            self.health.fault("model", w)
+        if first:
+            m = prep.model
+            self.get_logger().info(f"estimating {m.n} states from {len(m.channels)} channels at "
+                                   f"{1 / self.cfg.dt:g} Hz ({len(self.virtual)} virtual sensors), "
+                                   f"{len(self._rows)} waiting samples")
+
+    def _report_preparing(self) -> None:
+        """No gain yet: WARN on ``model`` with the stage, the time so far and the samples waiting."""
+        s = self._solver
+        if s is None:
+            return
+        U, d = self._solving_for
+        with self._lock:
+            n = len(self._rows)
+        self.health.fault("model", f"preparing the filter (mean wind {U} m/s from {d} deg): {s.stage}, "
+                          f"{s.elapsed_s:.1f} s so far; {n} samples waiting (estimated once the gain is "
+                          "ready)",
+                          {"preparing": True, "elapsed_s": round(s.elapsed_s, 1), "waiting": n})
+
+    def _report_resolving(self) -> None:
+        s = self._solver
+        if s is None or self.health.level("model") != "OK":
+            return
+        (U0, d0), (U, d) = self.model_wind, self._solving_for
+        self.health.ok("model", f"mean wind {U0} m/s from {d0} deg (estimating); re-solving for {U} m/s "
+                       f"from {d} deg in the background: {s.stage}, {s.elapsed_s:.1f} s so far",
+                       {"U_mps": U0, "preparing": True, "elapsed_s": round(s.elapsed_s, 1)})
+
+    def _moved(self, U: float, d_from: float, ref: tuple | None) -> bool:
+        if ref is None:
+            return True
+        dd = abs((d_from - ref[1] + 180.0) % 360.0 - 180.0)
+        return abs(U - ref[0]) > self.p["wind_tolerance_mps"] or dd > self.p["wind_tolerance_deg"]
 
     def _maybe_rebuild(self) -> None:
         with self._lock:
             w = list(self._wind)
-        if self._building or len(w) < 10:
+        if self._solver is not None or len(w) < 10:
             return
         t = np.array([x[0] for x in w])
         if t[-1] - t[0] < 0.5 * self.p["wind_window_s"]:
@@ -161,25 +222,15 @@ class StateEstimatorNode(TwinNode):
         if U < 0.1:
             return
         d_from = float(np.degrees(np.arctan2(-v[0], -v[1])) % 360.0)
-        dU = abs(U - self.model_wind[0])
-        dd = abs((d_from - self.model_wind[1] + 180.0) % 360.0 - 180.0)
-        if dU <= self.p["wind_tolerance_mps"] and dd <= self.p["wind_tolerance_deg"]:
-            return
-        self._building = True
-        cfg = self.cfg.replace(wind={**self.cfg.wind, "U": round(U, 2),
-                                     "direction_from_deg": round(d_from, 1)})
+        if not self._moved(U, d_from, self.model_wind) or not self._moved(U, d_from, self._failed_wind):
+            return  # within tolerance of the model, or of a re-solve that failed there
+        self._start_solve(self.cfg.replace(wind={**self.cfg.wind, "U": round(U, 2),
+                                                 "direction_from_deg": round(d_from, 1)}))
 
-        def work() -> None:
-            try:
-                built = self._build(cfg)
-            except Exception as exc:  # noqa: BLE001 - a failed rebuild keeps the running model
-                self.health.fault("model", f"re-solve at U = {U:.1f} m/s from {d_from:.0f} deg failed "
-                                  f"(model kept): {type(exc).__name__}: {exc}")
-                built = None
-            with self._build_lock:
-                self._built, self._building = built, False
-
-        threading.Thread(target=work, name="state_estimator_model", daemon=True).start()
+    def close(self) -> None:
+        """Stop a running solver process (called by the runtime before the node is destroyed)."""
+        if self._solver is not None:
+            self._solver.close()
 
     # --------------------------------------------------------------------------------------- callbacks
     def _sample_cb(self, s, guard: StampGuard):
@@ -206,6 +257,12 @@ class StateEstimatorNode(TwinNode):
                 row = self._rows.get(k)
                 if row is None:
                     row = self._rows[k] = np.full(len(self.col), np.nan)
+                    if len(self._rows) > self._max_waiting:  # bounded: the oldest goes, counted and named
+                        k_old = min(self._rows)
+                        del self._rows[k_old]
+                        self.health.drop("input", guard.topic, k_old * self.dt_ns, "more than "
+                                         f"{MAX_WAITING_S:g} s of samples waiting for the filter: the oldest "
+                                         "sample dropped", "backlog")
                 for a in range(3):
                     row[self.col[(s.id, a)]] = v[a]
                 self._newest_k = k if self._newest_k is None else max(self._newest_k, k)
@@ -241,13 +298,12 @@ class StateEstimatorNode(TwinNode):
         return out
 
     def _flush(self) -> None:
-        with self._build_lock:
-            built, self._built = self._built, None
-        if built is not None:
-            self.est.set_model(built[0], built[1])
-            self.model_wind = built[2]
-            self._outputs(built[0])
+        self._poll_solver()
+        if self.est is None:  # no gain yet: the samples wait (bounded, counted), the model item says so
+            self._report_preparing()
+            return
         self._maybe_rebuild()
+        self._report_resolving()
         rows = self._ready_rows()
         if not rows:
             return
