@@ -20,5 +20,6 @@ state_estimator:
     wind_tolerance_mps: 2.0     # [m/s] re-solve the model (in a worker thread) beyond this mean-speed change
     wind_tolerance_deg: 10.0    # [deg] ... or this mean-direction change
     flush_period_s: 0.1         # [s] wall period of processing completed samples and publishing
+    sensor_qos: sensor_data     # measured input QoS in live mode: sensor_data | reliable
     gate_acceleration_mps2: 50.0    # [m/s^2] plausibility gate: a larger |a| is a missing sample (5.1 g)
     gate_displacement_m: 100.0      # [m] plausibility gate of GNSS displacements

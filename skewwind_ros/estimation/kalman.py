@@ -36,8 +36,8 @@ from scipy.stats import chi2
 
 from skewwind_ros.estimation.model import EstimatorModel, check_detectability
 
-__all__ = ["SteadyStateGain", "steady_state_gain", "SteadyStateFilter", "FilterResult", "CovarianceFilter",
-           "fit_load_scale", "nis_band", "WARN_TAU_S"]
+__all__ = ["SteadyStateGain", "steady_state_gain", "solve_gain", "SteadyStateFilter", "FilterResult",
+           "CovarianceFilter", "fit_load_scale", "nis_band", "WARN_TAU_S"]
 
 #: Patterns of present channels that get their own Riccati solution in a batch (the most frequent ones);
 #: the rarer ones use the zero-innovation gain (SteadyStateFilter._zero_innovation_gain).
@@ -96,6 +96,13 @@ def steady_state_gain(model: EstimatorModel, keep: Sequence[int] | None = None) 
     return SteadyStateGain(idx, K, np.ascontiguousarray(F), H @ Phi, S_inv, logdet, P, Pf, warn)
 
 
+def solve_gain(model: EstimatorModel, keep: Sequence[int], progress=None) -> SteadyStateGain:
+    """:func:`steady_state_gain` with a ``progress(stage)`` hook (what a solver process runs)."""
+    if progress is not None:
+        progress(f"Riccati equation ({model.n} states, {len(keep)} channels)")
+    return steady_state_gain(model, keep)
+
+
 def nis_band(dof: int, confidence: float = 0.99) -> tuple[float, float]:
     """Two-sided chi-square band of a sum of normalised innovations squared with ``dof`` degrees of
     freedom (window length x channels): ``(lo, hi)``."""
@@ -138,6 +145,19 @@ class SteadyStateFilter:
         if key not in self._gains:
             self._gains[key] = steady_state_gain(self.model, self.keep[np.asarray(present, bool)])
         return self._gains[key]
+
+    def cached_gain(self, present: np.ndarray) -> SteadyStateGain | None:
+        """The gain for ``present`` if it has been solved (no Riccati solution here), else None."""
+        return self._gains.get(np.asarray(present, bool).tobytes())
+
+    def add_gain(self, present: np.ndarray, gain: SteadyStateGain) -> None:
+        """Cache a gain for ``present`` solved elsewhere (:func:`solve_gain` in a solver process)."""
+        self._gains[np.asarray(present, bool).tobytes()] = gain
+
+    def interim_gain(self, present: np.ndarray) -> SteadyStateGain:
+        """Without a Riccati solution: the gain of all kept channels with a zero innovation where a channel
+        is not ``present`` (its stated covariance is that of all channels: optimistic)."""
+        return self._zero_innovation_gain(present)
 
     @property
     def warnings(self) -> tuple:

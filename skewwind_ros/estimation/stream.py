@@ -8,7 +8,10 @@ Per sample ``y (m,)`` (the model's channels, NaN = missing):
 * a channel missing for one sample enters with a zero innovation (the prediction stands in); a channel
   missing (NaN, or beyond the plausibility gate) for ``dead_after`` samples in a row is **dead**: the filter
   switches to the steady-state gain of the live channels (one Riccati solution per set of live channels,
-  cached) and names it; a dead channel with ``dead_after`` good samples in a row is live again;
+  cached) and names it (with ``request_gain`` that solution is asked of the caller, e.g. a solver process,
+  and the all-channel gain with zero innovations on the dead channels stands in until :meth:`add_gain`
+  brings it: no Riccati solution in ``step``); a dead channel with ``dead_after`` good samples in a row is
+  live again;
 * the normalised innovation squared (NIS) is summed over a sliding window of ``nis_window`` samples; the sum
   outside its two-sided chi-square band (``confidence``) widened by the tolerated model error
   (``nis_tolerance``) means the model and the data disagree (a wrong model, a sensor with a wrong sign or
@@ -69,16 +72,20 @@ class StreamingEstimator:
         above ``1 + nis_tolerance`` (or below ``1 / (1 + nis_tolerance)``) to fire. The chi-square band alone
         is that of a perfect model (within 2 % of 1 over 60 s of 39 channels); on the twin's own data the
         default bridge's model gives 1.17 (docs/estimation.md), a real disagreement (a wrong sign) several.
+    request_gain : callable, optional
+        ``request_gain(live)`` (bool over the channels) is called once per set of live channels without a
+        solved gain, instead of solving it in :meth:`step` (module docstring).
     """
 
     def __init__(self, model: EstimatorModel, dead_after: int = 100, nis_window: int = 1200,
                  confidence: float = 0.999, mean_tau_s: float = 600.0, gate=None, bound_k: float = 50.0,
-                 kf: SteadyStateFilter | None = None, nis_tolerance: float = 0.5):
+                 kf: SteadyStateFilter | None = None, nis_tolerance: float = 0.5, request_gain=None):
         self.dead_after, self.nis_window = int(dead_after), int(nis_window)
         self.confidence, self.nis_tolerance = float(confidence), float(nis_tolerance)
         self.mean_tau_s, self.bound_k = float(mean_tau_s), float(bound_k)
         m = len(model.channels)
         self.gate = np.full(m, np.inf) if gate is None else np.asarray(gate, float)
+        self.request_gain = request_gain
         self.set_model(model, kf)
         self.x = np.zeros(model.n)
         self.mean = np.full(m, np.nan)
@@ -94,10 +101,30 @@ class StreamingEstimator:
         filter if already solved (e.g. in a worker thread)."""
         self.model = model
         self.kf = SteadyStateFilter(model) if kf is None else kf
+        self._interim: dict[bytes, object] = {}
         try:
             self.bound = self.bound_k * np.sqrt(np.diag(model.prior_covariance()))
         except ValueError:
             self.bound = np.full(model.n, np.inf)
+
+    def add_gain(self, live: np.ndarray, gain, model: EstimatorModel) -> bool:
+        """The gain of the channels ``live`` solved elsewhere for ``model``; ignored (False) if the model has
+        been replaced meanwhile."""
+        if model is not self.model:
+            return False
+        self.kf.add_gain(live, gain)
+        self._interim.pop(np.asarray(live, bool).tobytes(), None)
+        return True
+
+    def _gain(self, live: np.ndarray):
+        g = self.kf.cached_gain(live)
+        if g is not None or self.request_gain is None:
+            return g if g is not None else self.kf.gain_for(live)
+        key = live.tobytes()
+        if key not in self._interim:
+            self._interim[key] = self.kf.interim_gain(live)
+            self.request_gain(live.copy())
+        return self._interim[key]
 
     def _channels(self, y: np.ndarray) -> np.ndarray:
         bad = ~np.isfinite(y) | (np.abs(y) > self.gate)
@@ -120,7 +147,7 @@ class StreamingEstimator:
             self.mean[upd] += w * (y[upd] - self.mean[upd])
             y = y - np.nan_to_num(self.mean)
         live = ~self.dead
-        g = self.kf.gain_for(live)
+        g = self._gain(live)
         x_p = self.model.discrete[0] @ self.x
         yl = y[live]
         e = yl - g.HPhi @ self.x

@@ -41,6 +41,7 @@ from skewwind_ros import msgs
 from skewwind_ros.contract import ESTIMATED_NODES_TOPIC, ESTIMATED_SENSORS_TOPIC, TABLES, sensor_topic
 from skewwind_ros.estimation.background import BackgroundCall
 from skewwind_ros.estimation.build import PreparedFilter, prepare_filter
+from skewwind_ros.estimation.kalman import solve_gain
 from skewwind_ros.estimation.model import make_sensor
 from skewwind_ros.estimation.stream import StreamingEstimator
 from skewwind_ros.msgs import Imu, PointCloud2, PointStamped, Vector3Stamped, qos
@@ -101,6 +102,9 @@ class StateEstimatorNode(TwinNode):
         self._solver: BackgroundCall | None = None
         self._solving_for: tuple = ()
         self._failed_wind: tuple | None = None
+        self._gain_solver: BackgroundCall | None = None
+        self._gain_requests: list = []
+        self._gain_for: tuple = ()
         self.col = {(s.id, a): j for j, (s, a) in enumerate((s, a) for s in self.sensors for a in range(3))}
         self._rows: dict[int, np.ndarray] = {}
         self._max_waiting = int(round(MAX_WAITING_S / self.cfg.dt))
@@ -112,7 +116,7 @@ class StateEstimatorNode(TwinNode):
         st = qos.stream(self.mode)
         self.pub_sensors = self.create_publisher(PointCloud2, ESTIMATED_SENSORS_TOPIC, st)
         self.pub_nodes = self.create_publisher(PointCloud2, ESTIMATED_NODES_TOPIC, st)
-        sq = qos.sensor(self.mode)
+        sq = qos.sensor(self.mode, p["sensor_qos"])
         self.subs = []
         for s in self.sensors:
             topic = sensor_topic(s.kind, s.id)
@@ -154,6 +158,28 @@ class StateEstimatorNode(TwinNode):
             return
         self._swap(s.result, s.seconds)
 
+    def _poll_gains(self) -> None:
+        """The gain without the dead channels: solved in a solver process too (the estimator meanwhile uses
+        the all-channel gain with zero innovations on them), added when it comes, for the model it was
+        asked for (a model swapped in meanwhile asks again)."""
+        s = self._gain_solver
+        if s is not None:
+            if not s.poll():
+                return
+            self._gain_solver = None
+            live, model = self._gain_for
+            if s.error is not None:
+                self.health.fault("sensors", f"the gain without the dead channel(s) could not be solved "
+                                  f"({s.error}): zero innovations on them go on")
+            else:
+                self.est.add_gain(live, s.result, model)
+        while self._gain_requests and self._gain_solver is None:
+            live, model = self._gain_requests.pop(0)
+            if model is self.est.model and self.est.kf.cached_gain(live) is None:
+                self._gain_for = (live, model)
+                self._gain_solver = BackgroundCall(solve_gain, model, self.est.kf.keep[live],
+                                                   name="state_estimator_gain")
+
     def _swap(self, prep: PreparedFilter, seconds: float) -> None:
         """Use a prepared filter from now on, all of it at once (between two samples: the executor is the
         only thread that processes samples)."""
@@ -162,7 +188,9 @@ class StateEstimatorNode(TwinNode):
             n_win = max(2, int(round(self.p["nis_window_s"] / self.cfg.dt)))
             self.est = StreamingEstimator(prep.model, int(round(self.p["dead_after_s"] / self.cfg.dt)), n_win,
                                           self.p["nis_confidence"], self.p["mean_tau_s"], self._gate,
-                                          kf=prep.kf, nis_tolerance=self.p["nis_tolerance"])
+                                          kf=prep.kf, nis_tolerance=self.p["nis_tolerance"],
+                                          request_gain=lambda live: self._gain_requests.append(
+                                              (live, self.est.model)))
         else:
             self.est.set_model(prep.model, prep.kf)
         self.rows_v, self.std_v, self.rows_n, self.std_n = prep.rows_v, prep.std_v, prep.rows_n, prep.std_n
@@ -229,8 +257,9 @@ class StateEstimatorNode(TwinNode):
 
     def close(self) -> None:
         """Stop a running solver process (called by the runtime before the node is destroyed)."""
-        if self._solver is not None:
-            self._solver.close()
+        for s in (self._solver, self._gain_solver):
+            if s is not None:
+                s.close()
 
     # --------------------------------------------------------------------------------------- callbacks
     def _sample_cb(self, s, guard: StampGuard):
@@ -302,6 +331,7 @@ class StateEstimatorNode(TwinNode):
         if self.est is None:  # no gain yet: the samples wait (bounded, counted), the model item says so
             self._report_preparing()
             return
+        self._poll_gains()
         self._maybe_rebuild()
         self._report_resolving()
         rows = self._ready_rows()
@@ -330,15 +360,19 @@ class StateEstimatorNode(TwinNode):
         self.output_resumed()
 
     def _publish_sensors(self, out) -> None:
+        """One table per run of consecutive samples (a table has one stamp, its rows one ``dt`` apart: a gap
+        or a reset inside a flush starts a new table)."""
         if not out:
             return
+        ks = np.array([k for k, _x in out])
         X = np.array([x for _k, x in out])
         est = (X @ self.rows_v.T).reshape(len(out), -1, 6)
-        sd = np.broadcast_to(self.std_v, est.shape)
-        table = np.concatenate([est, sd], axis=-1)
-        if np.all(np.isfinite(table)):
-            fields = TABLES[ESTIMATED_SENSORS_TOPIC].fields
-            self.pub_sensors.publish(msgs.table_to_cloud(table, fields, out[0][0] * self.dt_ns, "bridge"))
+        table = np.concatenate([est, np.broadcast_to(self.std_v, est.shape)], axis=-1)
+        fields = TABLES[ESTIMATED_SENSORS_TOPIC].fields
+        for run in np.split(np.arange(len(out)), np.flatnonzero(np.diff(ks) != 1) + 1):
+            if np.all(np.isfinite(table[run])):
+                self.pub_sensors.publish(msgs.table_to_cloud(table[run], fields, int(ks[run[0]]) * self.dt_ns,
+                                                             "bridge"))
 
     def _publish_nodes(self, k: int, x: np.ndarray) -> None:
         u = (self.rows_n @ x).reshape(-1, 6)
@@ -404,6 +438,8 @@ _PARAMS = (
                                                                          "read_only": True}),
     ("flush_period_s", "wall period of processing the completed samples and publishing",
      {"unit": "s", "range": (0.01, 10.0), "read_only": True}),
+    ("sensor_qos", "QoS of the measured input in live mode", {"choices": ("sensor_data", "reliable"),
+                                                               "read_only": True}),
 )
 
 
