@@ -14,15 +14,18 @@ twin-made bag (:func:`skewwind_ros.bag.sample.generate_sample_bag`, 20 Hz; the a
 topics) by the benchmark's own publishers, the recorded CDR bytes as ``skewwind replay`` publishes them
 (one set of publishers for every rate, matched once: a replay process per rate would lose the first
 samples to discovery, its wait for subscribers being met by the benchmark's own), at 1x and faster rates,
-one slice of the bag per rate, each ``--node-wall-s`` of wall time (the node runs on, its stream continues
-from slice to slice). Per rate: samples in (rows published) against estimates out (rows of
-``/skewwind/estimated/sensors``), the lag (arrival of an estimate at the benchmark minus the time the last
-channel of its sample was published: one hop in, the node, one hop out), p50/p99, as a ratio to one bare
-rclpy hop measured in the same run (:func:`skewwind_ros.bench.twin.ros_hop_floor`), the node process's
-CPU share (``/proc``, the solver process excluded), the pace achieved, the state resets the node reported;
-**keeps up**: every sample estimated and the lag p99 below 1 s (a queue that grows over a slice exceeds
-that). Before the runs: the time to the first
-gain and the node's /diagnostics while it was preparing it (count, largest gap: the executor answering).
+each ``--node-wall-s`` of wall time, one after the other (the node runs on, its stream continues; the bag,
+60 s made once and cached in the temporary folder, is looped with its header stamps rewritten in place to
+continue, as ``replay``'s ``restamp_to_s`` does). Per rate: samples in (rows published) against
+estimates out (rows of ``/skewwind/estimated/sensors``), the lag (arrival of an estimate at the
+benchmark minus the time the last channel of its sample was published: one hop in, the node, one hop out),
+p50/p99, as a ratio to one bare rclpy hop measured in the same run
+(:func:`skewwind_ros.bench.twin.ros_hop_floor`), the node process's CPU share (``/proc``, the solver
+process excluded), the pace achieved, the state resets the node reported;
+**keeps up**: every sample processed (estimated, or a state reset the node reported: the filter's verdict
+on the data, counted apart) and the lag p99 below 1 s (a queue that grows over a slice exceeds that).
+Before the runs: the time to the first gain and the node's /diagnostics while it was preparing it (count,
+largest gap: the executor answering).
 """
 
 from __future__ import annotations
@@ -142,6 +145,7 @@ class _Probe:
         self.model: list[tuple[float, int, str]] = []
         self.items: dict[str, tuple[int, str]] = {}  # the node's latest status per item (level, message)
         self.bad: list[str] = []
+        self.n_resets = 0
 
         def on_est(m) -> None:
             now, s0 = time.monotonic(), msgs.ns_from_stamp(m.header.stamp)
@@ -155,13 +159,17 @@ class _Probe:
             self.items.update({st.name.rsplit("/", 1)[1]: (st.level[0], st.message) for st in m.status
                                if st.name.startswith("skewwind/state_estimator/")})
             self.bad.extend(st.message for st in m.status if st.level[0] > 0)
+            for st in m.status:  # the node's own count of its resets (a status carries only the latest)
+                if st.name == "skewwind/state_estimator/state":
+                    n = next((int(kv.value) for kv in st.values if kv.key == "count"), 0)
+                    self.n_resets = max(self.n_resets, n)
 
         node.create_subscription(PointCloud2, ESTIMATED_SENSORS_TOPIC, on_est, qos.RELIABLE)
         node.create_subscription(DiagnosticArray, DIAGNOSTICS_TOPIC, on_diag, qos.RELIABLE)
 
     def resets(self) -> int:
-        """State resets the node has reported so far (each names its sample's stamp)."""
-        return len({m for m in self.bad if m.startswith("state reset")})
+        """State resets the node has counted so far (its ``state`` item's fault count: one per reset)."""
+        return self.n_resets
 
     def ready(self) -> bool:
         return any(lv == 0 and "Riccati solved" in m for _t, lv, m in self.model)
@@ -254,8 +262,8 @@ def node_live(rates=(1.0, 2.0, 5.0, 10.0, 20.0), wall_s: float = 20.0, config: s
                         if n != n_est:
                             n_est, last = n, time.monotonic()
                     cpu = 100.0 * (_cpu_s(proc.pid) - c0) / (time.monotonic() - w0)
-                    out["runs"].append(_run_figures(r, sent, probe.est, fl, cpu, pace))
-                    out["runs"][-1]["resets"] = probe.resets() - n_reset
+                    out["runs"].append(_run_figures(r, sent, probe.est, fl, cpu, pace,
+                                                    probe.resets() - n_reset))
                     say(_run_line(out["runs"][-1]))
                     if stop_at_first_miss and not out["runs"][-1]["keeps_up"]:
                         break
@@ -266,19 +274,22 @@ def node_live(rates=(1.0, 2.0, 5.0, 10.0, 20.0), wall_s: float = 20.0, config: s
     return out
 
 
-def _run_figures(r: float, sent: dict, est: dict, floor: dict, cpu: float, pace: float) -> dict:
+def _run_figures(r: float, sent: dict, est: dict, floor: dict, cpu: float, pace: float,
+                 resets: int) -> dict:
+    """One rate's figures; kept up = every sample processed (estimated, or reset and reported: a verdict
+    of the filter on the data, not of the pace) and the lag p99 below 1 s."""
     done = [t for t in sent if t in est]
     lag = np.array([est[t] - sent[t] for t in done]) * 1e3
     p50, p99 = (float(np.percentile(lag, q)) if lag.size else np.nan for q in (50, 99))
     f50, f99 = floor.get("lat_p50_ms", np.nan), floor.get("lat_p99_ms", np.nan)
     return {"rate": r, "samples_in": len(sent), "estimated": len(done), "lag_p50_ms": p50, "lag_p99_ms": p99,
             "lag_p50_floor_x": p50 / f50, "lag_p99_floor_x": p99 / f99, "cpu_pct": cpu, "pace": pace,
-            "keeps_up": bool(sent) and len(done) == len(sent) and p99 < 1000.0}
+            "resets": resets, "keeps_up": bool(sent) and len(done) + resets == len(sent) and p99 < 1000.0}
 
 
 def _run_line(x: dict) -> str:
     return (f"  node, fed at {x['rate']:g}x: {x['estimated']}/{x['samples_in']} samples estimated "
-            f"({x['samples_in'] - x['estimated']} lost), lag p50 {x['lag_p50_ms']:.1f} ms "
+            f"({x['samples_in'] - x['estimated'] - x['resets']} lost), lag p50 {x['lag_p50_ms']:.1f} ms "
             f"({x['lag_p50_floor_x']:.0f}x the hop floor), p99 {x['lag_p99_ms']:.1f} ms "
             f"({x['lag_p99_floor_x']:.0f}x), node CPU {x['cpu_pct']:.0f} % of a core, fed at "
             f"{x['pace']:.2f}x, {x['resets']} state resets: "
