@@ -13,7 +13,8 @@ sensor's axes) and ``/skewwind/gnss/<id>`` (PointStamped in ``bridge``) topics o
 * /diagnostics items ``model`` (mean wind of the model, re-solves), ``sensors`` (dead channels named: the
   filter runs on the others), ``innovation`` (WARN while the normalised innovation squared over the last
   ``nis_window_s`` is outside its chi-square band, clearing by itself), ``state`` (a reset: no estimate,
-  never NaN) and ``input`` (dropped messages).
+  never NaN) and ``input`` (dropped messages, and samples dropped from a full backlog while no gain is
+  ready).
 
 Samples are put on the model's time grid (stamps rounded to the nearest ``dt``); a grid row is processed
 once every live channel has it, or ``late_s`` of stream time after it (then what is missing is missing).
@@ -26,7 +27,8 @@ on ``input``) and estimates them all once the gain is ready. When the anemometer
 ``wind_window_s`` moves more than ``wind_tolerance_mps`` or ``wind_tolerance_deg`` from the model's, the
 model is prepared again in the background while the old gain keeps estimating, and swapped in between two
 samples with the state kept (a failed re-solve keeps the model and is not retried until the wind moves
-again).
+again). A dead channel's gain (the Riccati solution without it) comes from a solver process too; the
+all-channel gain with zero innovations on it stands in until then.
 """
 
 from __future__ import annotations
