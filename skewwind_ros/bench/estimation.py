@@ -88,6 +88,7 @@ def _stop(proc: subprocess.Popen) -> None:
 
 def _bag_rows(bag: Path, topics: list[str]) -> list[tuple[int, list]]:
     """The bag's sensor messages grouped by log time: ``[(log_time_ns, [(topic, cdr bytes), ...]), ...]``."""
+    # lazy: ROS (rclpy, the bag reader) only for --node: the in-process figures run without it
     from skewwind_ros.bag.reader import BagReader
 
     rows: dict[int, list] = {}
@@ -111,6 +112,7 @@ def _looped(rows: list, n: int, dt_ns: int) -> list:
 def _twin_bag(config: str | None, duration_s: float, dt: float, say) -> Path:
     """A twin-made bag of ``duration_s`` at the twin's rate (the config's spin-up), cached in the temporary
     folder across runs (the wind field's set-up and the twin take minutes on a loaded machine)."""
+    # lazy: ROS (rclpy, the bag reader) only for --node: the in-process figures run without it
     from skewwind_ros.bag.sample import generate_sample_bag
     from skewwind_ros.twin.config import default_config_path
 
@@ -137,6 +139,7 @@ class _Probe:
     of each status of its ``model`` item."""
 
     def __init__(self, node, dt_ns: int):
+        # lazy: ROS (rclpy, the bag reader) only for --node: the in-process figures run without it
         from skewwind_ros import msgs
         from skewwind_ros.contract import DIAGNOSTICS_TOPIC, ESTIMATED_SENSORS_TOPIC
         from skewwind_ros.msgs import DiagnosticArray, PointCloud2, qos
@@ -209,6 +212,7 @@ def node_live(rates=(1.0, 2.0, 5.0, 10.0, 20.0), wall_s: float = 20.0, config: s
               bag_s: float = 60.0, say=print) -> dict:
     """The ``state_estimator`` node live on twin-made data (module docstring); returns the figures
     (``preparing``, ``floor``, ``runs``: one dict per rate, ``fastest_kept_up``); prints one line a row."""
+    # lazy: ROS (rclpy, the bag reader) only for --node: the in-process figures run without it
     from skewwind_ros.bench.twin import bench_node, ros_hop_floor
     from skewwind_ros.contract import sensor_topic
     from skewwind_ros.msgs import Imu, PointStamped, qos

@@ -21,6 +21,7 @@ __all__ = ["BackgroundCall"]
 
 def _child(conn, fn: Callable, args: tuple) -> None:  # pragma: no cover - runs in the child process
     try:  # one BLAS thread, as in the node processes (shared cores)
+        # lazy: optional dependency (ImportError below), needed in the child only
         from threadpoolctl import threadpool_limits
 
         threadpool_limits(1)
