@@ -1,14 +1,20 @@
 """Study engine benchmark: N FD cases of the default bridge serial vs a 2-worker Dask LocalCluster.
 
-Measured in one run (one BLAS thread in every process):
+Measured in one run (one BLAS thread in every process), against the aims of issue 17:
 
-* LocalCluster(2 workers) start and stop wall time, memory (RSS) per worker process;
-* per-task scheduling overhead: N no-op tasks submitted and gathered, wall time / N;
-* the study: N FD cases (default bridge, converged grid, 3D, directions x speeds) serial in this process
-  and on the 2-worker cluster (each worker builds the modal model once: included, as in a real study),
-  wall times and their ratio; per-case cost (serial, after the model build);
-* one shard's write-then-rename time and size (the store);
-* a projection to 64 cores with the measured per-case cost and overhead: ``T = N c / 64 + N o``.
+* LocalCluster(2 workers) start and stop wall time, memory (RSS) per idle worker and after one case;
+* per-task scheduling overhead: 400 no-op tasks submitted and gathered, wall time / 400 (and per case at
+  the study's batch size);
+* the study, **interleaved** serial / cluster / serial / cluster ... (``--repeats`` pairs, fresh stores),
+  so both sides see the same load of the shared machine: median wall time of each side (the cluster's
+  includes its start and stop and the model build in each worker, as in a real study), the ratio of the
+  medians (aim >= 1.6x), the load average before each run; per-case cost serial (median wall / N); the
+  per-case overhead of the cluster run ``(workers x (wall - start) - sum of task times) / N`` (worker time
+  not spent computing: scheduling, transfers, idle tail, stop; aim <= 20 ms); memory per worker at the
+  end of the study; bit-identical results;
+* one shard's write-then-rename time and size (a batch of cases, one fsync);
+* a projection to 64 cores with the measured per-case cost and the client's serial per-case work
+  (scheduling + shard write): ``T = start + max(N c / 64, N (o + w))``.
 """
 
 from __future__ import annotations
@@ -16,38 +22,34 @@ from __future__ import annotations
 import argparse
 import os
 from pathlib import Path
+import statistics
 import tempfile
 import time
 
+import dask
 from dask.distributed import Client, LocalCluster
 import numpy as np
 
 from skewwind_ros.studies import Store, run_study, study_from_mapping
-from skewwind_ros.studies.engine import WORKER_ENV
+from skewwind_ros.studies.engine import QUIET_DASK, WORKER_ENV, _rss_mib, auto_batch
 from skewwind_ros.studies.model import _modal, run_task
 
-
-def _rss_mib() -> float:
-    """Resident set size of this process [MiB] (Linux /proc; no extra dependency)."""
-    with open("/proc/self/statm", encoding="ascii") as f:
-        return int(f.read().split()[1]) * os.sysconf("SC_PAGE_SIZE") / 2**20
+#: the aims of issue 17 (serial / 2-worker cluster wall-time ratio; per-case scheduling overhead [s])
+AIM_RATIO = 1.6
+AIM_OVERHEAD_S = 0.020
 
 
 def _noop(i):
     return i
 
 
-def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(prog="skewwind bench study", description=__doc__.splitlines()[0])
-    ap.add_argument("--quick", action="store_true", help="8 cases of 10 modes instead of 16 of 20")
-    ap.add_argument("--cases", type=int, default=None)
-    ap.add_argument("--n-modes", type=int, default=None)
-    a = ap.parse_args(argv)
-    n_cases = a.cases or (8 if a.quick else 16)
-    nm = a.n_modes or (10 if a.quick else 20)
-    os.environ.update(WORKER_ENV)
+def _met(ok: bool) -> str:
+    return "met" if ok else "NOT met"
 
-    print(f"cores {os.cpu_count()}, load average {os.getloadavg()[0]:.1f} (other jobs share the machine)")
+
+def _cluster_figures(nm: int) -> dict:
+    """Start/stop [s], RSS per idle worker and after one case [MiB], per-task overhead [s] (no-op tasks)."""
+    dask.config.set(QUIET_DASK)  # (this benchmark process only: as the engine's cluster)
     t0 = time.perf_counter()
     cluster = LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None,
                            host="127.0.0.1", env=dict(WORKER_ENV), silence_logs=40)
@@ -65,11 +67,57 @@ def main(argv: list[str] | None = None) -> int:
     t0 = time.perf_counter()
     client.close()
     cluster.close()
-    t_stop = time.perf_counter() - t0
-    print(f"LocalCluster(2 workers, 1 thread, separate processes): start {t_start:.2f} s, stop "
-          f"{t_stop:.2f} s, RSS per idle worker {np.mean(list(rss.values())):.0f} MiB, after one case (modal "
-          f"model, bases, FD buffers) {np.mean(list(rss_busy.values())):.0f} MiB")
-    print(f"scheduling overhead: {1e3 * t_over:.2f} ms per task ({n_noop} no-op tasks, 2 workers)")
+    return {"start": t_start, "stop": time.perf_counter() - t0,
+            "rss_idle": float(np.mean(list(rss.values()))),
+            "rss_busy": float(np.mean(list(rss_busy.values()))), "per_task": t_over}
+
+
+def _identical(a: Store, b: Store) -> bool:
+    keys = a.done_keys()
+    if keys != b.done_keys():
+        return False
+    for k in keys:
+        x, y = a.read(k)[1], b.read(k)[1]
+        if x.keys() != y.keys() or not all(np.array_equal(x[n], y[n]) for n in x):
+            return False
+    return True
+
+
+def _shard_write(spec, src: Store, tmp: Path, size: int) -> tuple[float, float]:
+    """Write-then-rename of one shard of ``size`` stored cases into fresh stores: (s per shard, KiB)."""
+    items = []
+    for c in spec.cases[:size]:
+        items.append((c, src.read(c.key)[1], 0.0, c.seed))
+    ts = []
+    for i in range(5):
+        st = Store.open(tmp / f"w{i}", spec)
+        t0 = time.perf_counter()
+        st.write_many(items)
+        ts.append(time.perf_counter() - t0)
+    kib = sum(p.stat().st_size for p in st.cases_dir.glob("*.npz")) / 1024
+    return statistics.median(ts), kib
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(prog="skewwind bench study", description=__doc__.splitlines()[0])
+    ap.add_argument("--quick", action="store_true", help="16 cases of 10 modes, 1 pair, instead of 96 of 20")
+    ap.add_argument("--cases", type=int, default=None, help="FD cases (the issue's figure: 1000)")
+    ap.add_argument("--n-modes", type=int, default=None)
+    ap.add_argument("--repeats", type=int, default=None, help="serial/cluster pairs, interleaved (default 3)")
+    a = ap.parse_args(argv)
+    n_cases = a.cases or (16 if a.quick else 96)
+    nm = a.n_modes or (10 if a.quick else 20)
+    reps = a.repeats or (1 if a.quick else 3)
+    os.environ.update(WORKER_ENV)
+
+    print(f"cores {os.cpu_count()}, load average {os.getloadavg()[0]:.1f} (other jobs share the machine)")
+    cf = _cluster_figures(nm)
+    print(f"LocalCluster(2 workers, 1 thread, separate processes): start {cf['start']:.2f} s, stop "
+          f"{cf['stop']:.2f} s, RSS per idle worker {cf['rss_idle']:.0f} MiB, after one case (modal model, "
+          f"bases, FD buffers) {cf['rss_busy']:.0f} MiB")
+    b = auto_batch(n_cases, 2)
+    print(f"scheduling overhead: {1e3 * cf['per_task']:.2f} ms per task (400 no-op tasks, 2 workers) = "
+          f"{1e3 * cf['per_task'] / b:.2f} ms per case at {b} cases per task")
 
     n_dir = max(1, min(72, n_cases // 4))
     speeds = np.linspace(20.0, 40.0, int(np.ceil(n_cases / n_dir)))
@@ -78,38 +126,57 @@ def main(argv: list[str] | None = None) -> int:
                     "direction_deg": [float(d) for d in np.arange(n_dir) * (360.0 / n_dir)],
                     "approach": ["3d"]}}
     spec = study_from_mapping(cfg)
+    N = len(spec.cases)
+    t0 = time.perf_counter()
+    _modal(spec.cases[0].bridge, nm)
+    t_model = time.perf_counter() - t0
+    print(f"study: {N} FD cases, default bridge {nm} modes, 3D, converged grid, {b} cases per task and "
+          f"shard; {reps} serial/cluster pairs interleaved (modal model in this process: {t_model:.1f} s)")
+    ser_w, dist_w, over, rss = [], [], [], []
     with tempfile.TemporaryDirectory() as tmp:
-        t0 = time.perf_counter()
-        _modal(spec.cases[0].bridge, nm)
-        t_model = time.perf_counter() - t0
-        st = Store.open(Path(tmp) / "serial", spec)
-        s = run_study(spec, st, serial=True)
-        c = s.seconds / s.done
-        d = Store.open(Path(tmp) / "dist", spec)
-        t0 = time.perf_counter()
-        r = run_study(spec, d, n_workers=2)
-        t_dist = time.perf_counter() - t0
-        k = sorted(st.done_keys())[0]
-        meta, arr = st.read(k)
-        case = next(x for x in spec.cases if x.key == k)
-        t0 = time.perf_counter()
-        for _ in range(20):
-            st.write(case, arr, 0.0, case.seed)
-        t_w = (time.perf_counter() - t0) / 20
-        size = (st.cases_dir / f"{k}.npz").stat().st_size
-        same = all(np.array_equal(st.read(x)[1][n], d.read(x)[1][n]) for x in st.done_keys()
-                   for n in st.read(x)[1])
-    print(f"study: {s.done} FD cases, default bridge {nm} modes, 3D, converged grid (modal model built once "
-          f"per process: {t_model:.1f} s here)")
-    print(f"  serial (this process, model already built): {s.seconds:.1f} s = {c:.2f} s per case")
-    print(f"  LocalCluster(2 workers) incl. start/stop and the model build per worker: {t_dist:.1f} s "
-          f"({r.done} done, {r.failed} failed); serial / cluster {s.seconds / t_dist:.2f}x; bit-identical: "
-          f"{same}")
-    print(f"  store: one shard write-then-rename {1e3 * t_w:.1f} ms, {size / 1024:.0f} KiB")
-    for N in (1000, 10000):
-        t64 = N * c / 64 + N * t_over
-        print(f"  projection, {N} cases on 64 cores at {c:.2f} s/case + {1e3 * t_over:.1f} ms overhead: "
-              f"{t64:.0f} s (serial here {N * c:.0f} s)")
+        tmp = Path(tmp)
+        for r in range(reps):
+            st = Store.open(tmp / f"serial{r}", spec)
+            load = os.getloadavg()[0]
+            s = run_study(spec, st, serial=True)
+            ser_w.append(s.seconds)
+            print(f"  A serial  #{r + 1}: {s.seconds:6.1f} s = {1e3 * s.seconds / N:.0f} ms per case "
+                  f"({s.done} done, {s.failed} failed), load {load:.1f}", flush=True)
+            d = Store.open(tmp / f"dist{r}", spec)
+            load = os.getloadavg()[0]
+            t0 = time.perf_counter()
+            x = run_study(spec, d, n_workers=2)
+            w = time.perf_counter() - t0
+            dist_w.append(w)
+            o = (2 * (x.seconds - x.start_s) - x.task_seconds) / N
+            over.append(o)
+            rss.extend(x.worker_rss_mib.values())
+            print(f"  B cluster #{r + 1}: {w:6.1f} s (start {x.start_s:.1f} s; {x.done} done, {x.failed} "
+                  f"failed; task time {1e3 * x.task_seconds / N:.0f} ms per case in the workers, overhead "
+                  f"{1e3 * o:.1f} ms per case), load {load:.1f}; serial / cluster {s.seconds / w:.2f}x",
+                  flush=True)
+        same = _identical(st, d)
+        t_w, kib = _shard_write(spec, st, tmp, b)
+    ms, md = statistics.median(ser_w), statistics.median(dist_w)
+    ratio, o_med = ms / md, statistics.median(over)
+    c = ms / N
+    print(f"  median: serial {ms:.1f} s ({1e3 * c:.0f} ms per case), cluster {md:.1f} s; serial / cluster "
+          f"{ratio:.2f}x; per-case overhead of the cluster {1e3 * o_med:.1f} ms; memory per worker at the "
+          f"end {np.mean(rss):.0f} MiB (max {np.max(rss):.0f}); bit-identical serial vs cluster: {same}")
+    print(f"  store: one shard of {b} cases, write-then-rename with fsync {1e3 * t_w:.1f} ms = "
+          f"{1e3 * t_w / b:.2f} ms per case, {kib:.0f} KiB")
+    o_client = cf["per_task"] / b + t_w / b
+    for n in (1000, 10000):
+        t64 = cf["start"] + max(n * c / 64, n * o_client)
+        print(f"  projection, {n} cases on 64 cores at {1e3 * c:.0f} ms/case, client "
+              f"{1e3 * o_client:.2f} ms/case (scheduling + shard write): {t64:.0f} s (serial here "
+              f"{n * c:.0f} s)")
+    print("aims (issue 17):")
+    print(f"  serial / 2-worker cluster >= {AIM_RATIO}x: {ratio:.2f}x ({N} cases, median of {reps}): "
+          f"{_met(ratio >= AIM_RATIO)}")
+    print(f"  per-case scheduling overhead <= {1e3 * AIM_OVERHEAD_S:.0f} ms: {1e3 * o_med:.1f} ms end to "
+          f"end, {1e3 * cf['per_task'] / b:.2f} ms no-op per case: {_met(o_med <= AIM_OVERHEAD_S)}")
+    print(f"  bit-identical serial vs cluster: {_met(same)}")
     return 0
 
 

@@ -4,43 +4,68 @@
 * ``scheduler=None``: an in-process-started ``distributed.LocalCluster`` with ``n_workers`` separate worker
   processes, one thread each, ``OPENBLAS_NUM_THREADS=OMP_NUM_THREADS=MKL_NUM_THREADS=1`` in their
   environment (threads sharing a multi-threaded OpenBLAS ran 40x slower here), no dashboard, bound to
-  127.0.0.1; stopped at
-  the end.
+  127.0.0.1; stopped at the end.
 * ``scheduler="tcp://host:8786"``: a running scheduler (connect timeout ``connect_timeout_s``; an
   unreachable one is a user error).
 
-The study payload (settings and turbulence, a few hundred bytes) is scattered once to every worker; each
-worker builds the modal model and the unit aeroelastic bases once (studies/model.py caches) and returns
-results; **only this process writes the store** (studies/store.py), as results arrive, so a worker killed
-mid-study loses nothing (Dask reruns its tasks on another worker) and no case is written twice or half.
-Cases already in the store are skipped, so a rerun resumes. Task keys are the case keys (deterministic);
-the result of a case depends only on its parameters and seed, so serial and distributed runs are
-bit-identical.
+**Batches.** The tasks to do are cut into batches of ``batch_size`` cases in a fixed order (default
+:func:`auto_batch`: about four batches per worker, at most 16 cases each); one Dask task computes one batch
+(:func:`~skewwind_ros.studies.model.run_batch`) and the client writes its results as **one shard**
+(studies/store.py: one fsync per batch). At most ``2 x workers`` batches are in flight (``as_completed``
+with a bounded window: a worker always has the next batch queued, the scheduler never holds thousands of
+tasks, a result is written as soon as it arrives), so the per-task scheduling cost (2.6-3.9 ms measured)
+is paid once per batch. Serially the cases are written in the same batches.
+
+**Shared inputs, sent once.** The study payload (settings, turbulence, the client's code version) is
+scattered once to every worker (``broadcast=True``: one future, passed by reference to every task). The
+modal model and the unit aeroelastic bases are built by each worker once and cached in the worker process
+(studies/model.py, keyed by bridge, modes, approach, direction; the payload's code version guarantees a
+remote worker runs the same code): nothing of them travels per task.
+
+**Faults.** Only this process writes the store, as batches arrive, so a worker killed mid-study loses
+nothing (Dask reruns its batch on another worker) and no case is written twice or half (a shard is atomic;
+the store drops a key already stored). Ctrl-C writes the cases computed so far (serial) and stops; cases
+already in the store are skipped, so a rerun resumes. A failing case is recorded with its error and the
+study goes on. Task keys derive from the case keys (deterministic); the result of a case depends only on
+its parameters and seed, so serial and distributed runs are bit-identical.
 """
 
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, field
+import hashlib
 import os
 import sys
 import time
 
-from skewwind_ros.studies.model import run_task
-from skewwind_ros.studies.store import Store
+from skewwind_ros.studies.model import run_batch
+from skewwind_ros.studies.store import Store, code_version
 
-__all__ = ["RunSummary", "run_study", "Progress", "WORKER_ENV", "SchedulerUnreachableError"]
+__all__ = ["RunSummary", "run_study", "Progress", "WORKER_ENV", "SchedulerUnreachableError", "auto_batch",
+           "QUIET_DASK"]
 
 
 class SchedulerUnreachableError(ValueError):
     """The remote Dask scheduler did not answer within the connect timeout (a user error: exit 2)."""
 
 WORKER_ENV = {"OPENBLAS_NUM_THREADS": "1", "OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}
+#: Dask settings of the embedded cluster (its scheduler in this process, its workers inherit them): no
+#: statistical profiler (it samples the task's thread every 10 ms, taking the GIL: 15-25 ms of other-thread
+#: CPU per 20-mode case measured in a worker, and on an oversubscribed machine every GIL hand-over waits for
+#: the OS to schedule the sampler), event-loop health tick 1 s instead of 20 ms, memory and system monitors
+#: every 1-2 s instead of 0.1-0.5 s
+QUIET_DASK = {"distributed.worker.profile.enabled": False, "distributed.admin.tick.interval": "1s",
+              "distributed.worker.memory.monitor-interval": "1s",
+              "distributed.admin.system-monitor.interval": "2s"}
 
 
 @dataclass
 class RunSummary:
-    """What a run did: tasks total, skipped (already stored), done now, failed now, wall time [s]."""
+    """What a run did: tasks total, skipped (already stored), done now, failed now, wall time [s], engine;
+    ``task_seconds``: the compute time summed over the tasks done now (as measured inside the workers) [s];
+    ``batch_size``; ``worker_rss_mib``: resident memory of each worker at the end [MiB] (cluster runs);
+    ``start_s``: cluster start (or connect) time [s]."""
 
     total: int
     skipped: int
@@ -48,6 +73,10 @@ class RunSummary:
     failed: int
     seconds: float
     engine: str
+    task_seconds: float = 0.0
+    batch_size: int = 1
+    worker_rss_mib: dict = field(default_factory=dict)
+    start_s: float = 0.0
 
 
 class Progress:
@@ -77,35 +106,144 @@ def _tasks(spec, store: Store):
     return todo, len(spec.cases) + len(spec.flutter) - len(todo)
 
 
-def _record(store: Store, task, out: dict) -> bool:
-    if out["ok"]:
-        store.write(task, out["result"], out["seconds"], getattr(task, "seed", None))
-        return True
-    store.write_failure(task, out["error"], out.get("traceback", ""))
-    return False
+def auto_batch(n_tasks: int, n_workers: int) -> int:
+    """Cases per batch: about four batches per worker (load balance, little lost work if a worker dies),
+    at most 16 cases (a shard of ~1 MiB for the default bridge) and at least 1."""
+    return max(1, min(16, -(-n_tasks // (4 * max(1, n_workers)))))
+
+
+def _batches(todo: list, size: int) -> list[list]:
+    return [todo[i:i + size] for i in range(0, len(todo), size)]
+
+
+class _Writer:
+    """Records batch results in the store (one shard per batch, failures one record each) and counts."""
+
+    def __init__(self, store: Store, progress):
+        self.store, self.progress = store, progress
+        self.done = self.failed = 0
+        self.task_seconds = 0.0
+
+    def __call__(self, tasks: list, outs: list[dict]) -> None:
+        good = []
+        for t, out in zip(tasks, outs):
+            if out["ok"]:
+                good.append((t, out["result"], out["seconds"], getattr(t, "seed", None)))
+                self.task_seconds += float(out["seconds"])
+            else:
+                self.store.write_failure(t, out["error"], out.get("traceback", ""))
+        self.store.write_many(good)
+        self.done += len(good)
+        self.failed += len(tasks) - len(good)
+        if self.progress:
+            self.progress(self.done, self.failed)
+
+
+def _run_serial(payload: dict, todo: list, size: int, write: _Writer) -> None:
+    """Batches in this process; a case's result is passed to ``progress`` at once, a batch is written
+    when full, and on Ctrl-C (or any exception) what was computed is written before it propagates."""
+    for batch in _batches(todo, size):
+        outs: list[dict] = []
+        try:
+            for t in batch:
+                outs.extend(run_batch(payload, [t]))
+                if write.progress:
+                    write.progress(write.done + sum(o["ok"] for o in outs),
+                                   write.failed + sum(not o["ok"] for o in outs))
+        finally:
+            progress, write.progress = write.progress, None  # (counted above)
+            write(batch[:len(outs)], outs)
+            write.progress = progress
+
+
+def _batch_key(batch: list) -> str:
+    return "batch-" + hashlib.sha256(" ".join(t.key for t in batch).encode()).hexdigest()[:16]
+
+
+def _rss_mib() -> float:
+    """Resident set size of this process [MiB] (Linux /proc; NaN elsewhere)."""
+    try:
+        with open("/proc/self/statm", encoding="ascii") as f:
+            return int(f.read().split()[1]) * os.sysconf("SC_PAGE_SIZE") / 2**20
+    except (OSError, ValueError, AttributeError):
+        return float("nan")
+
+
+def _own_session() -> int:
+    """Run in a worker process: make it a session leader (``os.setsid``), hence its own scheduling group.
+
+    Linux with ``kernel.sched_autogroup_enabled = 1`` (the default of most distributions, and here) shares
+    the CPU fairly between *sessions*, not processes: worker processes spawned by the client stay in the
+    client's session and, on a machine loaded by other sessions, all of them together get the share of one
+    process (measured here at load 13-20: a 2-worker cluster 0.2-0.3x as fast as the serial run, the workers'
+    compute 4x slower per case). As session leaders they compete like any other program. Returns the new
+    session id (the pid), or 0 where not possible."""
+    try:
+        return os.setsid()
+    except (OSError, AttributeError):  # already a session/group leader, or not POSIX
+        return 0
+
+
+def _run_dask(client, payload: dict, todo: list, size: int, n_workers: int, write: _Writer) -> None:
+    """Batches on the cluster, at most ``2 n_workers`` in flight (module docstring)."""
+    from dask.distributed import as_completed
+
+    [pl] = client.scatter([payload], broadcast=True)  # one future (a bare dict would scatter per key)
+    pending = iter(_batches(todo, size))
+    by_key: dict[str, list] = {}
+
+    def submit():
+        batch = next(pending, None)
+        if batch is None:
+            return None
+        k = _batch_key(batch)
+        by_key[k] = batch
+        return client.submit(run_batch, pl, batch, key=k, pure=False, retries=2)
+
+    first = [f for f in (submit() for _ in range(2 * n_workers)) if f is not None]
+    ac = as_completed(first)
+    for fut in ac:
+        batch = by_key.pop(fut.key)
+        try:
+            outs = fut.result()
+        except Exception as exc:  # noqa: BLE001 - e.g. KilledWorker after repeated deaths: recorded
+            outs = [{"ok": False, "error": f"{type(exc).__name__}: {exc}", "seconds": 0.0}] * len(batch)
+        fut.release()
+        nxt = submit()
+        if nxt is not None:
+            ac.add(nxt)
+        write(batch, outs)
 
 
 def run_study(spec, store: Store, *, serial: bool = False, scheduler: str | None = None, n_workers: int = 2,
               connect_timeout_s: float = 10.0, progress: Callable[[int, int], None] | None = None,
-              on_client: Callable | None = None) -> RunSummary:
+              on_client: Callable | None = None, batch_size: int | None = None) -> RunSummary:
     """Compute every task of ``spec`` not yet in ``store`` (module docstring); returns a RunSummary.
 
-    ``on_client(client)`` is called once the Dask client is up (tests use it to kill a worker).
+    ``batch_size``: cases per engine task and per shard (default :func:`auto_batch`). ``on_client(client)``
+    is called once the Dask client is up (tests use it to kill a worker).
     """
     t0 = time.perf_counter()
     todo, skipped = _tasks(spec, store)
-    payload = spec.payload()
-    done = failed = 0
+    payload = {**spec.payload(), "code_version": code_version()}
+    write = _Writer(store, progress)
     if serial or not todo:
-        for t in todo:
-            ok = _record(store, t, run_task(payload, t))
-            done, failed = done + ok, failed + (not ok)
-            if progress:
-                progress(done, failed)
+        size = batch_size or auto_batch(len(todo), 1)
+        _run_serial(payload, todo, size, write)
         store.consolidate()
-        return RunSummary(len(todo) + skipped, skipped, done, failed, time.perf_counter() - t0, "serial")
+        return RunSummary(len(todo) + skipped, skipped, write.done, write.failed, time.perf_counter() - t0,
+                          "serial", write.task_seconds, size)
 
-    from dask.distributed import Client, LocalCluster, as_completed  # lazy: 0.5 s import, only for a cluster
+    import dask  # lazy: 0.5 s import, only for a cluster
+
+    with dask.config.set(QUIET_DASK):
+        return _run_cluster(spec, store, todo, skipped, payload, write, t0, scheduler, n_workers,
+                            connect_timeout_s, on_client, batch_size)
+
+
+def _run_cluster(spec, store, todo, skipped, payload, write, t0, scheduler, n_workers, connect_timeout_s,
+                 on_client, batch_size) -> RunSummary:
+    from dask.distributed import Client, LocalCluster
 
     cluster = None
     if scheduler is None:
@@ -114,6 +252,7 @@ def run_study(spec, store: Store, *, serial: bool = False, scheduler: str | None
                                silence_logs=40)
         engine = f"LocalCluster({n_workers} workers)"
         client = Client(cluster)
+        client.run(_own_session)
     else:
         engine = f"scheduler {scheduler}"
         try:
@@ -121,29 +260,25 @@ def run_study(spec, store: Store, *, serial: bool = False, scheduler: str | None
         except (OSError, TimeoutError) as exc:
             raise SchedulerUnreachableError(f"cannot reach the Dask scheduler {scheduler} within "
                                          f"{connect_timeout_s:g} s ({type(exc).__name__})") from None
+        n_workers = max(1, len(client.scheduler_info().get("workers", {})))
+    t_start = time.perf_counter() - t0
+    size = batch_size or auto_batch(len(todo), n_workers)
+    rss: dict = {}
     try:
         if on_client is not None:
             on_client(client)
-        [pl] = client.scatter([payload], broadcast=True)  # one future (a bare dict would scatter per key)
-        by_key = {t.key: t for t in todo}
-        futs = [client.submit(run_task, pl, t, key=t.key, pure=False, retries=2) for t in todo]
-        for fut in as_completed(futs):
-            t = by_key[fut.key]
-            try:
-                out = fut.result()
-            except Exception as exc:  # noqa: BLE001 - e.g. KilledWorker after repeated deaths: recorded
-                out = {"ok": False, "error": f"{type(exc).__name__}: {exc}", "seconds": 0.0}
-            ok = _record(store, t, out)
-            done, failed = done + ok, failed + (not ok)
-            if progress:
-                progress(done, failed)
-            fut.release()
+        _run_dask(client, payload, todo, size, n_workers, write)
+        try:
+            rss = client.run(_rss_mib)
+        except Exception:  # noqa: BLE001 - a measurement only; a worker may have left
+            rss = {}
     finally:
         client.close()
         if cluster is not None:
             cluster.close()
     store.consolidate()
-    return RunSummary(len(todo) + skipped, skipped, done, failed, time.perf_counter() - t0, engine)
+    return RunSummary(len(todo) + skipped, skipped, write.done, write.failed, time.perf_counter() - t0,
+                      engine, write.task_seconds, size, rss, t_start)
 
 
 def default_workers() -> int:

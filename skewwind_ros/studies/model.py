@@ -38,9 +38,10 @@ from skewwind_ros.flutter.bridge import (
 from skewwind_ros.structure import buffeting_response_fd, load_bridge, modal_aero_matrices, modal_model
 from skewwind_ros.structure.aeroelastic import wind_element_matrices
 from skewwind_ros.structure.grid import response_grid
+from skewwind_ros.studies.store import code_version
 from skewwind_ros.wind.spectra import auto_spectrum
 
-__all__ = ["QUANTITIES", "compute_case", "compute_flutter", "run_task"]
+__all__ = ["QUANTITIES", "compute_case", "compute_flutter", "run_task", "run_batch"]
 
 #: response quantity -> Gs DOF column of the nodal arrays
 QUANTITIES = {"y": 1, "z": 2, "rx": 3}
@@ -150,19 +151,37 @@ def _modal_data(bridge: str, n_modes: int, sel):
     return ModalData.from_modal_model(_modal(bridge, n_modes), None if sel is None else np.asarray(sel))
 
 
+def _one(payload: dict, task) -> dict:
+    t0 = time.perf_counter()
+    try:
+        res = (compute_flutter if task.key.startswith("flutter-") else compute_case)(payload, task)
+        return {"key": task.key, "ok": True, "result": res, "seconds": time.perf_counter() - t0}
+    except Exception as exc:  # noqa: BLE001 - a failing case is recorded with its error, the study goes on
+        return {"key": task.key, "ok": False, "error": f"{type(exc).__name__}: {' '.join(str(exc).split())}",
+                "traceback": traceback.format_exc(limit=6), "seconds": time.perf_counter() - t0}
+
+
+def run_batch(payload: dict, tasks) -> list[dict]:
+    """:func:`run_task` for a batch of tasks (one engine task; one BLAS-limit context for all); never raises.
+
+    A worker whose code version differs from the client's (``payload["code_version"]``, a remote cluster
+    with another install) computes nothing: every task is returned as failed with that reason, since its
+    numbers would not be those of the client's code.
+    """
+    want = payload.get("code_version")
+    if want is not None and want != code_version():
+        err = (f"ValueError: worker code version {code_version()} differs from the client's {want} (another "
+               "install on the cluster): not computed")
+        return [{"key": t.key, "ok": False, "error": err, "seconds": 0.0} for t in tasks]
+    if threadpool_limits is None:
+        return [_one(payload, t) for t in tasks]
+    with threadpool_limits(1):
+        return [_one(payload, t) for t in tasks]
+
+
 def run_task(payload: dict, task) -> dict:
     """Compute a case or a flutter task with one BLAS thread; never raises (an error is returned).
 
     Returns ``{"key", "ok", "result" (dict of arrays) or "error" (one line), "traceback", "seconds"}``.
     """
-    t0 = time.perf_counter()
-    try:
-        if threadpool_limits is not None:
-            with threadpool_limits(1):
-                res = (compute_flutter if task.key.startswith("flutter-") else compute_case)(payload, task)
-        else:
-            res = (compute_flutter if task.key.startswith("flutter-") else compute_case)(payload, task)
-        return {"key": task.key, "ok": True, "result": res, "seconds": time.perf_counter() - t0}
-    except Exception as exc:  # noqa: BLE001 - a failing case is recorded with its error, the study goes on
-        return {"key": task.key, "ok": False, "error": f"{type(exc).__name__}: {' '.join(str(exc).split())}",
-                "traceback": traceback.format_exc(limit=6), "seconds": time.perf_counter() - t0}
+    return run_batch(payload, [task])[0]

@@ -160,8 +160,8 @@ def test_serial_and_local_cluster_are_bit_identical_with_a_killed_worker(tmp_pat
     dist = Store.open(tmp_path / "dist", spec)
     pids, killed = [], []
 
-    def progress(done, failed):  # after the first stored case, with the others pending: kill -9 a worker
-        if done == 1 and not killed:
+    def progress(done, failed):  # after the first stored batch, with the others pending: kill -9 a worker
+        if done >= 1 and not killed:
             os.kill(pids[0], signal.SIGKILL)
             killed.append(pids[0])
 
@@ -218,17 +218,17 @@ def test_full_disk_stops_the_run_cleanly(tmp_path, monkeypatch):
 
     def replace(src, dst):
         calls.append(dst)
-        if len(calls) > 2:  # two shards fit, then the disk is full
+        if len(calls) > 2:  # two shards (of two cases each) fit, then the disk is full
             raise OSError(errno.ENOSPC, "No space left on device")
         return real(src, dst)
 
     monkeypatch.setattr(store_mod.os, "replace", replace)
     with pytest.raises(StoreWriteError, match="No space left on device"):
-        run_study(spec, st, serial=True)
-    assert len(st.done_keys()) == 2 and not list(st.cases_dir.glob(".tmp-*"))
+        run_study(spec, st, serial=True, batch_size=2)
+    assert len(st.done_keys()) == 4 and not list(st.cases_dir.glob(".tmp-*"))
     monkeypatch.setattr(store_mod.os, "replace", real)
     s = run_study(spec, Store.open(tmp_path / "d", spec), serial=True)
-    assert (s.skipped, s.done) == (2, len(spec.cases) - 2)
+    assert (s.skipped, s.done) == (4, len(spec.cases) - 4)
 
 
 def test_cli_run_status_report(tmp_path, capsys):
