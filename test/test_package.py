@@ -19,8 +19,8 @@ PKG = ROOT / "skewwind_ros"
 LAYER_RANK = {
     "configkit": -1, "contract": -1,
     "theory": 0,
-    "wind": 1, "structure": 1, "flutter": 1, "identification": 1, "estimation": 1, "studies": 1,
-    "twin": 2,
+    "wind": 1, "structure": 1, "flutter": 1, "identification": 1, "estimation": 1,
+    "twin": 2, "studies": 2,  # studies run TD cases with the in-process twin
     "msgs": 3, "bag": 4, "dashboard": 4, "nodes": 5,
     "bench": 6, "cli": 7,
 }

@@ -78,7 +78,7 @@ def _identical(a: Store, b: Store) -> bool:
         return False
     for k in keys:
         x, y = a.read(k)[1], b.read(k)[1]
-        if x.keys() != y.keys() or not all(np.array_equal(x[n], y[n]) for n in x):
+        if x.keys() != y.keys() or not all(np.array_equal(x[n], y[n], equal_nan=True) for n in x):
             return False
     return True
 

@@ -11,6 +11,10 @@ keys with a did-you-mean, types, bounds; units in the key names and below)::
       points_per_peak: 2.0      # density of the converged frequency grid (structure/grid.py)
       flutter: true             # per direction and approach the flutter U_cr (flutter/bridge.py)
       flutter_U_max_mps: 150.0  # highest speed searched for U_cr [m/s]
+      td_duration_s: 600.0      # TD cases (grid domain td): analysed duration of the twin run [s]
+      td_spinup_s: 200.0        # TD: discarded spin-up [s]
+      td_sample_rate_hz: 10.0   # TD: twin step rate [Hz] (the wind refuses one losing > 15 % of a variance)
+      td_aero: linear           # TD: linear (K_AE/C_AE in the structure) | nonlinear (per-step feedback)
     grid:                       # the case grid: the Cartesian product of these lists
       bridge: [bjornafjorden_curved_5km]   # bridge ids / files (variants)
       U_mps: [20.0, 30.0]       # mean speed at deck height [m/s]
@@ -18,6 +22,8 @@ keys with a did-you-mean, types, bounds; units in the key names and below)::
                                 #   to the chord of the default bridge)
       I_u: [0.10]               # along-wind turbulence intensity sigma_u / U [-]
       approach: [3d, 2d]        # 3d: skew-wind theory (eqs. 51, 59-64); 2d: 2D+1D normal projection (sec. 4)
+      domain: [fd]              # fd: frequency domain (studies/model.py); td: a time-domain run of the
+                                #   in-process twin (twin/pipeline.py) of the same case as well
     events: storms.csv          # optional instead of grid U/direction/I_u: one case per row, columns U_mps,
                                 #   direction_deg, I_u (bridge and approach still from grid)
     turbulence:                 # spectra and coherence shared by all cases
@@ -29,13 +35,14 @@ keys with a did-you-mean, types, bounds; units in the key names and below)::
 
 Only ``study``, ``grid``, ``events`` and ``turbulence`` define the cases: their canonical JSON (and the
 events file's bytes) is the **config hash** a store is tied to; ``climate`` and ``longterm`` may change
-without invalidating the stored cases.
+without invalidating the stored cases. The ``td_*`` settings and ``grid.domain`` enter the hash only when
+the grid asks for TD cases (a study without them keeps the hash, and the store, it had before they existed).
 """
 
 from __future__ import annotations
 
 import csv
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, replace
 import hashlib
 import itertools
 import json
@@ -50,6 +57,8 @@ __all__ = ["StudySettings", "GridSettings", "Turbulence", "Case", "StudySpec", "
            "study_from_mapping", "case_seed"]
 
 APPROACHES = ("3d", "2d")
+DOMAINS = ("fd", "td")
+TD_KEYS = ("td_duration_s", "td_spinup_s", "td_sample_rate_hz", "td_aero")
 
 
 @dataclass(frozen=True)
@@ -63,6 +72,10 @@ class StudySettings:
     points_per_peak: float = option(2.0, gt=0.0, le=64.0)
     flutter: bool = True
     flutter_U_max_mps: float = option(150.0, gt=1.0, le=1000.0, unit="m/s")
+    td_duration_s: float = option(600.0, gt=0.0, le=86400.0, unit="s")
+    td_spinup_s: float = option(200.0, ge=0.0, le=86400.0, unit="s")
+    td_sample_rate_hz: float = option(10.0, gt=0.0, le=200.0, unit="Hz")
+    td_aero: str = option("linear", choices=("linear", "nonlinear"))
 
 
 @dataclass(frozen=True)
@@ -75,6 +88,8 @@ class GridSettings:
     I_u: tuple[float, ...] = option((0.10,), gt=0.0, le=1.0)
     approach: tuple[str, ...] = option(("3d",), check=lambda a: None if a in APPROACHES else
                                        f"must be one of {list(APPROACHES)}")
+    domain: tuple[str, ...] = option(("fd",), check=lambda a: None if a in DOMAINS else
+                                     f"must be one of {list(DOMAINS)}")
 
 
 @dataclass(frozen=True)
@@ -88,8 +103,9 @@ class Turbulence:
 
 @dataclass(frozen=True)
 class Case:
-    """One case: bridge, approach, mean speed U [m/s], direction beta_G [deg], intensity I_u [-]; ``key`` is
-    a hash of these (the store's key), ``seed`` derived from the study seed and the key."""
+    """One case: bridge, approach, mean speed U [m/s], direction beta_G [deg], intensity I_u [-], domain
+    (fd / td); ``key`` is a hash of these (the store's key), ``seed`` derived from the study seed and the
+    key. An FD case's parameters (and key) do not name the domain (as before TD cases existed)."""
 
     bridge: str
     approach: str
@@ -98,10 +114,14 @@ class Case:
     I_u: float
     key: str = ""
     seed: int = 0
+    domain: str = "fd"
 
     def params(self) -> dict:
-        return {"bridge": self.bridge, "approach": self.approach, "U_mps": float(self.U_mps),
-                "direction_deg": float(self.direction_deg), "I_u": float(self.I_u)}
+        p = {"bridge": self.bridge, "approach": self.approach, "U_mps": float(self.U_mps),
+             "direction_deg": float(self.direction_deg), "I_u": float(self.I_u)}
+        if self.domain != "fd":
+            p["domain"] = self.domain
+        return p
 
 
 @dataclass(frozen=True)
@@ -136,7 +156,8 @@ class StudySpec:
 
 def _key(kind: str, params: dict) -> str:
     text = json.dumps({"kind": kind, **params}, sort_keys=True, separators=(",", ":"))
-    return f"{params.get('approach', 'x')}-" + hashlib.sha256(text.encode()).hexdigest()[:16]
+    pre = "td" if params.get("domain") == "td" else ""
+    return f"{pre}{params.get('approach', 'x')}-" + hashlib.sha256(text.encode()).hexdigest()[:16]
 
 
 def case_seed(study_seed: int, key: str) -> int:
@@ -184,9 +205,14 @@ def study_from_mapping(data: Any, file: str = "<dict>", base_dir: Path | None = 
     st = build(StudySettings, data.get("study"), file, "study")
     gr = build(GridSettings, data.get("grid"), file, "grid")
     tu = build(Turbulence, data.get("turbulence"), file, "turbulence")
+    td = "td" in gr.domain
+    if not gr.domain:
+        raise ConfigError(file, "grid.domain", [], "needs fd, td or both")
     h = hashlib.sha256()
-    h.update(json.dumps({"study": {k: v for k, v in asdict(st).items() if k != "name"},
-                         "grid": asdict(gr), "turbulence": asdict(tu)}, sort_keys=True).encode())
+    keep = {k: v for k, v in asdict(st).items() if k != "name" and (td or k not in TD_KEYS)}
+    h.update(json.dumps({"study": keep,
+                         "grid": {k: v for k, v in asdict(gr).items() if td or k != "domain"},
+                         "turbulence": asdict(tu)}, sort_keys=True).encode())
     if data.get("events") is not None:
         if not isinstance(data["events"], str):
             raise ConfigError(file, "events", data["events"], "must be the path of a CSV file")
@@ -201,11 +227,10 @@ def study_from_mapping(data: Any, file: str = "<dict>", base_dir: Path | None = 
     if not triples or not gr.bridge or not gr.approach:
         raise ConfigError(file, "grid", why="the study has no cases (an empty axis)")
     seen: dict[str, Case] = {}
-    for br, ap, (U, d, I) in itertools.product(gr.bridge, gr.approach, triples):
-        params = {"bridge": br, "approach": ap, "U_mps": float(U), "direction_deg": _norm_dir(d),
-                  "I_u": float(I)}
-        k = _key("case", params)
-        seen.setdefault(k, Case(**params, key=k, seed=case_seed(st.seed, k)))
+    for dom, br, ap, (U, d, I) in itertools.product(gr.domain, gr.bridge, gr.approach, triples):
+        c = Case(bridge=br, approach=ap, U_mps=float(U), direction_deg=_norm_dir(d), I_u=float(I), domain=dom)
+        k = _key("case", c.params())
+        seen.setdefault(k, replace(c, key=k, seed=case_seed(st.seed, k)))
     cases = tuple(seen.values())
     fl = []
     if st.flutter:

@@ -12,6 +12,17 @@ Response quantities per case (the envelope over the girder nodes, Gs components)
 vertical [m], ``rx`` torsion [rad]: the largest std, its estimated relative error (the grid's nested rule),
 the zero up-crossing rate at that node, the Davenport peak factor and the expected maximum ``g sigma``; the
 largest vertical acceleration std; and the full nodal arrays.
+
+**TD cases** (``grid.domain: [td]``): the same case run in the time domain by the in-process twin
+(:class:`skewwind_ros.twin.pipeline.Twin`, the stages the ROS nodes use, no ROS): Kaimal turbulence with the
+study's intensities, length scales and Davenport decay (the same coefficient along every separation
+component, so the twin's coherence ``exp(-f sqrt(sum (C d_k)^2) / U)`` is the FD model's
+``exp(-C f d / U)``), uniform mean wind, seed = the case seed, ``td_sample_rate_hz``, ``td_spinup_s``
+discarded, ``td_duration_s`` analysed, ``td_aero`` linear or non-linear. Stored: the nodal std of the girder
+displacement (from the modal coordinates: no (n, N, 6) record is kept), its **statistical** relative error
+(:func:`skewwind_ros.structure.uncertainty.std_uncertainty`: a record of finite length), the flag where that
+error is only a lower bound, and the same envelope scalars ``sigma_q, err_q, node_q`` (here ``err_q`` is the
+statistical error, not a grid error).
 """
 
 from __future__ import annotations
@@ -38,10 +49,14 @@ from skewwind_ros.flutter.bridge import (
 from skewwind_ros.structure import buffeting_response_fd, load_bridge, modal_aero_matrices, modal_model
 from skewwind_ros.structure.aeroelastic import wind_element_matrices
 from skewwind_ros.structure.grid import response_grid
+from skewwind_ros.structure.uncertainty import std_uncertainty
 from skewwind_ros.studies.store import code_version
+from skewwind_ros.twin.config import twin_config_from_dict
+from skewwind_ros.twin.pipeline import Twin
+from skewwind_ros.wind.directions import meteo_from_beta_G
 from skewwind_ros.wind.spectra import auto_spectrum
 
-__all__ = ["QUANTITIES", "compute_case", "compute_flutter", "run_task", "run_batch"]
+__all__ = ["QUANTITIES", "compute_case", "compute_td_case", "compute_flutter", "run_task", "run_batch"]
 
 #: response quantity -> Gs DOF column of the nodal arrays
 QUANTITIES = {"y": 1, "z": 2, "rx": 3}
@@ -151,10 +166,56 @@ def _modal_data(bridge: str, n_modes: int, sel):
     return ModalData.from_modal_model(_modal(bridge, n_modes), None if sel is None else np.asarray(sel))
 
 
+def compute_td_case(payload: dict, case) -> dict:
+    """The TD response of one case by the in-process twin (module docstring): a dict of scalars and arrays."""
+    st, turb = payload["settings"], payload["turbulence"]
+    br = _modal(case.bridge, int(st["n_modes"])).bridge
+    r_v, r_w = turb["ratio_vw"]
+    az = np.deg2rad(float(br.gs_azimuth_deg))
+    d_from = float(np.rad2deg(meteo_from_beta_G(np.deg2rad(float(case.direction_deg)), az)))
+    C = [float(c) for c in turb["coherence_decay"]]
+    raw = {"twin": {"bridge": case.bridge, "sample_rate_hz": float(st["td_sample_rate_hz"]),
+                    "duration_s": float(st["td_duration_s"]), "spinup_s": float(st["td_spinup_s"]),
+                    "seed": int(case.seed), "n_modes": int(st["n_modes"]),
+                    "aero": {"mode": str(st["td_aero"]), "model": case.approach}},
+           "wind": {"U": float(case.U_mps), "profile": "uniform", "direction_from_deg": d_from,
+                    "inclination_deg": 0.0, "I": [float(case.I_u), r_v * case.I_u, r_w * case.I_u],
+                    "L_m": [float(x) for x in turb["length_scale_m"]], "spectrum": "kaimal",
+                    "coherence_C": [[c, c, c] for c in C], "quad_spectra": False}}
+    cfg = twin_config_from_dict(raw, f"study case {case.key}")
+    tw = Twin(cfg, with_flutter=False)
+    n_total, n0 = cfg.n_steps, cfg.n_spinup
+    phi = tw.structure.phi_nodes[:, 1:4, :]  # (N, 3, nm): y, z, rx of the girder nodes
+    q = np.empty((n_total, tw.structure.n_modes))
+    k = 0
+    while k < n_total:
+        n = min(tw.block, n_total - k)
+        q[k:k + n] = np.atleast_2d(tw.advance(n)[2].nodes.q)
+        k += n
+    x = np.einsum("nci,ti->tnc", phi, q[n0:])  # (n, N, 3) dynamic response after the spin-up
+    std = x.std(axis=0)
+    err, lower = std_uncertainty(x, axis=0)
+    out = {"std_nodes_yzrx": std, "std_stat_rel_err": err, "std_err_lower_bound": lower,
+           "n_steps": np.int64(n_total - n0)}
+    for j, qn in enumerate(QUANTITIES):
+        i = int(np.argmax(std[:, j]))
+        out[f"sigma_{qn}"] = np.float64(std[i, j])
+        out[f"err_{qn}"] = np.float64(err[i, j])
+        out[f"node_{qn}"] = np.int64(i)
+    if not np.isfinite(out["sigma_y"]):
+        raise FloatingPointError("non-finite TD response")
+    return out
+
+
 def _one(payload: dict, task) -> dict:
     t0 = time.perf_counter()
     try:
-        res = (compute_flutter if task.key.startswith("flutter-") else compute_case)(payload, task)
+        if task.key.startswith("flutter-"):
+            res = compute_flutter(payload, task)
+        elif getattr(task, "domain", "fd") == "td":
+            res = compute_td_case(payload, task)
+        else:
+            res = compute_case(payload, task)
         return {"key": task.key, "ok": True, "result": res, "seconds": time.perf_counter() - t0}
     except Exception as exc:  # noqa: BLE001 - a failing case is recorded with its error, the study goes on
         return {"key": task.key, "ok": False, "error": f"{type(exc).__name__}: {' '.join(str(exc).split())}",

@@ -1,7 +1,9 @@
 """Study report: sigma per direction and speed, 3D vs 2D+1D ratios, flutter U_cr, long-term N-year values.
 
-Reads only the store (the consolidated index) and the study's climate; groups the cases by (bridge,
-approach, I_u). The long-term part needs a climate in the study file and at least two speeds per direction.
+Reads only the store (the consolidated index) and the study's climate; groups the FD cases by (bridge,
+approach, I_u) (the long-term statistics use those); TD cases are listed on their own, each beside the FD
+case of the same parameters. The long-term part needs a climate in the study file and at least two speeds
+per direction.
 """
 
 from __future__ import annotations
@@ -21,11 +23,19 @@ def study_tables(spec, store) -> dict:
     rows = store.consolidate()
     groups: dict = defaultdict(list)
     flutter: dict = defaultdict(dict)
+    td = []
     for r in rows:
         if r["key"].startswith("flutter-"):
             flutter[(r["bridge"], r["approach"])][r["direction_deg"]] = r["U_cr"]
+        elif r.get("domain", "fd") == "td":
+            td.append(r)
         else:
             groups[(r["bridge"], r["approach"], r["I_u"])].append(r)
+    fd_of = {(r["bridge"], r["approach"], r["U_mps"], r["direction_deg"], r["I_u"]): r
+             for g in groups.values() for r in g}
+    td_rows = [{**r, "fd": fd_of.get((r["bridge"], r["approach"], r["U_mps"], r["direction_deg"], r["I_u"]))}
+               for r in sorted(td, key=lambda r: (r["bridge"], r["approach"], r["direction_deg"],
+                                                  r["U_mps"]))]
     qs = spec.longterm.quantities
     out_g = {}
     for g, rs in groups.items():
@@ -81,7 +91,8 @@ def study_tables(spec, store) -> dict:
         for q in (*qs, "acc_z"):
             with np.errstate(divide="ignore", invalid="ignore"):
                 ratio[(br, I, q)] = (common, tab[f"sigma_{q}"][i3] / t2[f"sigma_{q}"][i2])
-    return {"groups": out_g, "flutter": dict(flutter), "longterm": lt, "ratio": ratio, "notes": notes}
+    return {"groups": out_g, "flutter": dict(flutter), "longterm": lt, "ratio": ratio, "notes": notes,
+            "td": td_rows}
 
 
 def study_report(spec, store) -> str:
@@ -110,6 +121,18 @@ def study_report(spec, store) -> str:
                  "columns U):")
         for i, d in enumerate(dirs):
             L.append(f"  {d:9.1f} " + " ".join(f"{v:8.3f}" for v in r[i]))
+    if t["td"]:
+        L.append("\nTD cases (in-process twin): sigma (max over the girder) +- its statistical 1-sigma "
+                 "error; TD / FD ratio where the FD case is stored")
+    for r in t["td"]:
+        cells = []
+        for q in ("y", "z", "rx"):
+            c = f"{q} {r[f'sigma_{q}']:.3g} +-{100 * r[f'err_{q}']:.0f}%"
+            if r["fd"] is not None:
+                c += f" (TD/FD {r[f'sigma_{q}'] / r['fd'][f'sigma_{q}']:.3f})"
+            cells.append(c)
+        L.append(f"  {r['bridge']} {r['approach'].upper()} U={r['U_mps']:g} dir={r['direction_deg']:g} "
+                 f"I_u={r['I_u']:g}: " + ", ".join(cells))
     for (br, ap), fl in sorted(t["flutter"].items()):
         L.append(f"\nflutter U_cr = min(flutter, divergence) [m/s], {br}, {ap.upper()}: " + ", ".join(
             f"{d:g} deg: {u:.1f}" for d, u in sorted(fl.items())))

@@ -247,3 +247,46 @@ def test_cli_run_status_report(tmp_path, capsys):
     assert main(["study", "report", str(f), "--store", store, "--png", str(tmp_path / "png")]) == 0
     out = capsys.readouterr().out
     assert "3D / 2D+1D ratio" in out and "figure:" in out
+
+
+def test_td_case_by_the_in_process_twin_agrees_with_fd_within_its_statistical_error(tmp_path):
+    """A TD case (grid domain td) runs the twin in-process; its sigma carries the statistical error of a
+    finite record (structure/uncertainty.py) and agrees with the FD case of the same parameters within it."""
+    spec = study_from_mapping(small(study={"td_duration_s": 400.0, "td_spinup_s": 60.0},
+                                    grid={"U_mps": [30.0], "direction_deg": [20.0], "domain": ["fd", "td"]},
+                                    climate=None))
+    assert sorted(c.domain for c in spec.cases) == ["fd", "td"]
+    fd_only = study_from_mapping(small(grid={"U_mps": [30.0], "direction_deg": [20.0]}, climate=None))
+    assert {c.key for c in fd_only.cases} < {c.key for c in spec.cases}  # FD keys unchanged by TD cases
+    store = Store.open(tmp_path / "td", spec)
+    s = run_study(spec, store, serial=True)
+    assert (s.done, s.failed) == (2, 0)
+    rows = {r.get("domain", "fd"): r for r in store.consolidate()}
+    td, fd = rows["td"], rows["fd"]
+    for q in ("y", "z", "rx"):
+        assert 0.01 < td[f"err_{q}"] < 0.5  # a statistical error of a 400 s record, not a grid error
+        assert abs(td[f"sigma_{q}"] / fd[f"sigma_{q}"] - 1) < 3 * td[f"err_{q}"] + 3 * fd[f"err_{q}"], q
+    meta, arr = store.read(td["key"])
+    assert arr["std_nodes_yzrx"].shape[1] == 3
+    assert arr["std_stat_rel_err"].shape == arr["std_nodes_yzrx"].shape
+    assert "TD cases (in-process twin)" in study_report(spec, store)
+    again = Store.open(tmp_path / "td2", spec)  # the seed comes from the key: a rerun is bit-identical
+    run_study(spec, again, serial=True)
+    b = again.read(td["key"])[1]
+    assert all(np.array_equal(arr[n], b[n], equal_nan=True) for n in arr)
+
+
+def test_bad_td_settings_are_refused_or_recorded(tmp_path):
+    with pytest.raises(ConfigError, match=r"grid.domain.*must be one of \['fd', 'td'\]"):
+        study_from_mapping(small(grid={"domain": ["xd"]}))
+    with pytest.raises(ConfigError, match=r"study.td_aero"):
+        study_from_mapping(small(study={"td_aero": "quadratic"}))
+    # a sample rate the wind refuses (variance above Nyquist): the case fails with that reason, the FD goes on
+    spec = study_from_mapping(small(study={"td_sample_rate_hz": 1.0, "td_duration_s": 100.0},
+                                    grid={"U_mps": [30.0], "direction_deg": [20.0], "domain": ["fd", "td"]},
+                                    climate=None))
+    store = Store.open(tmp_path / "b", spec)
+    s = run_study(spec, store, serial=True)
+    assert (s.done, s.failed) == (1, 1)
+    [f] = store.failures()
+    assert f["key"].startswith("td3d-") and "Nyquist" in f["error"]
