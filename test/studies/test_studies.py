@@ -154,7 +154,8 @@ def test_longterm_against_monte_carlo_and_iform():
 # ------------------------------------------------------------------------------------------ cluster
 def test_serial_and_local_cluster_are_bit_identical_with_a_killed_worker(tmp_path):
     pytest.importorskip("distributed")
-    spec = study_from_mapping(small(grid={"U_mps": [15.0, 20.0, 25.0, 30.0, 35.0, 40.0]}))
+    spec = study_from_mapping(small(grid={"U_mps": [15.0, 20.0, 25.0, 30.0, 35.0, 40.0],
+                                          "bridge": ["bergsoysund", "nosuch_bridge"]}, climate=None))
     ser = Store.open(tmp_path / "serial", spec)
     run_study(spec, ser, serial=True)
     dist = Store.open(tmp_path / "dist", spec)
@@ -168,9 +169,12 @@ def test_serial_and_local_cluster_are_bit_identical_with_a_killed_worker(tmp_pat
     s = run_study(spec, dist, n_workers=2, progress=progress,
                   on_client=lambda client: pids.extend(client.run(os.getpid).values()))
     assert killed and len(pids) == 2
-    assert s.failed == 0 and s.done == len(spec.cases)
+    n_bad = sum(c.bridge == "nosuch_bridge" for c in spec.cases)
+    assert s.failed == n_bad and s.done == len(spec.cases) - n_bad  # failing cases recorded, the rest done
+    assert {f["key"] for f in dist.failures()} == {c.key for c in spec.cases if c.bridge == "nosuch_bridge"}
+    assert all("nosuch_bridge" in f["error"] for f in dist.failures())
     a, b = _arrays(ser), _arrays(dist)
-    assert a.keys() == b.keys() and len(a) == len(spec.cases)
+    assert a.keys() == b.keys() and len(a) == len(spec.cases) - n_bad
     for k in a:
         for name in a[k]:
             assert np.array_equal(a[k][name], b[k][name]), (k, name)
@@ -290,3 +294,63 @@ def test_bad_td_settings_are_refused_or_recorded(tmp_path):
     assert (s.done, s.failed) == (1, 1)
     [f] = store.failures()
     assert f["key"].startswith("td3d-") and "Nyquist" in f["error"]
+
+
+def test_store_batches_no_double_write_old_layout_and_unreadable_shard(tmp_path):
+    spec = study_from_mapping(small(climate=None))
+    st = Store.open(tmp_path / "s", spec)
+    run_study(spec, st, serial=True, batch_size=4)
+    assert len(list(st.cases_dir.glob("*.npz"))) == 2 and len(st.done_keys()) == 6  # 6 cases in 4 + 2
+    c = spec.cases[0]
+    meta, arr = st.read(c.key)
+    assert st.write_many([(c, arr, 0.0, c.seed)]) == 0  # a key already stored is never written again
+    assert len(list(st.cases_dir.glob("*.npz"))) == 2
+    with pytest.raises(ValueError, match="a case key twice"):
+        st.write_many([(_fresh(c), arr, 0.0, 1), (_fresh(c), arr, 0.0, 1)])
+    # a shard of the first layout (one case, member "meta", named by its key) is read as before
+    old = Store.open(tmp_path / "old", spec)
+    np.savez(old.cases_dir / f"{c.key}.npz", meta=np.array(json.dumps(meta)), **arr)
+    old = Store.open(tmp_path / "old", spec)
+    assert old.done_keys() == {c.key} and np.array_equal(old.read(c.key)[1]["std_nodes"], arr["std_nodes"])
+    assert run_study(spec, old, serial=True).skipped == 1
+    (st.cases_dir / "s-broken.npz").write_bytes(b"PK not a zip")
+    with pytest.raises(ValueError, match="s-broken.npz: unreadable store shard"):
+        Store.open(tmp_path / "s", spec)
+
+
+def _fresh(case):
+    from dataclasses import replace
+
+    return replace(case, key="3d-0000000000000000")
+
+
+def test_worker_of_another_code_version_computes_nothing():
+    from skewwind_ros.studies.model import run_batch
+
+    spec = study_from_mapping(small(climate=None))
+    outs = run_batch({**spec.payload(), "code_version": "0.0.0+other"}, list(spec.cases[:2]))
+    assert [o["ok"] for o in outs] == [False, False]
+    assert all("differs from the client's 0.0.0+other" in o["error"] for o in outs)
+
+
+def test_cli_full_disk_is_one_line_and_exit_2(tmp_path, capsys, monkeypatch):
+    import errno
+
+    import yaml
+
+    from skewwind_ros.cli.main import main
+    from skewwind_ros.studies import store as store_mod
+
+    f = tmp_path / "s.yaml"
+    f.write_text(yaml.safe_dump(small(climate=None)))
+    real = os.replace
+
+    def replace(src, dst):
+        if "cases" in str(dst):
+            raise OSError(errno.ENOSPC, "No space left on device")
+        return real(src, dst)
+
+    monkeypatch.setattr(store_mod.os, "replace", replace)
+    assert main(["study", "run", str(f), "--serial", "--store", str(tmp_path / "s.store")]) == 2
+    err = [ln for ln in capsys.readouterr().err.splitlines() if ln.strip() and not ln.startswith("  ")]
+    assert len(err) == 1 and "No space left on device" in err[0] and "rerun to resume" in err[0], err
