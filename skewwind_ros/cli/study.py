@@ -19,6 +19,9 @@ def _parser() -> Parser:
     ap.add_argument("--scheduler", help="address of a running Dask scheduler (tcp://host:8786)")
     ap.add_argument("--workers", type=positive_int, default=2,
                     help="worker processes of the embedded LocalCluster (default 2)")
+    ap.add_argument("--batch-size", type=positive_int, default=None,
+                    help="cases per engine task and per store shard (default: about four batches per worker, "
+                         "at most 16)")
     ap.add_argument("--png", help="report: also write the figures (polar, map, return period) here")
     ap.add_argument("--connect-timeout-s", type=number(float, gt=0, le=600, unit="s"), default=10.0,
                     help="connect timeout for --scheduler [s]")
@@ -37,9 +40,12 @@ def main(argv: list[str] | None = None) -> int:
         print(f"study {spec.settings.name!r}: {len(spec.cases)} cases + {len(spec.flutter)} flutter tasks, "
               f"{len(store.done_keys())} already stored in {root}", flush=True)
         s = run_study(spec, store, serial=a.serial, scheduler=a.scheduler, n_workers=a.workers,
-                      connect_timeout_s=a.connect_timeout_s, progress=Progress(n - len(store.done_keys())))
+                      connect_timeout_s=a.connect_timeout_s, progress=Progress(n - len(store.done_keys())),
+                      batch_size=a.batch_size)
+        rss = list(s.worker_rss_mib.values())
+        mem = f"; memory per worker {min(rss):.0f}-{max(rss):.0f} MiB" if rss else ""
         print(f"{s.engine}: {s.done} done, {s.failed} failed, {s.skipped} skipped (already stored) in "
-              f"{s.seconds:.1f} s")
+              f"{s.seconds:.1f} s ({s.batch_size} cases per batch{mem})")
         return 0 if s.failed == 0 else 1
     store = Store.open(root, spec, create=False)
     if a.action == "status":

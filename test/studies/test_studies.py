@@ -200,7 +200,7 @@ def test_interrupt_then_resume_is_complete_and_identical(tmp_path):
     assert all(np.array_equal(a[k][n], b[k][n]) for k in a for n in a[k])
 
 
-@pytest.mark.parametrize("name", ["demo", "polar"])
+@pytest.mark.parametrize("name", ["demo", "polar", "td_check"])
 def test_shipped_studies_are_valid(name):
     from skewwind_ros.configkit import share_path
     from skewwind_ros.studies import load_study
