@@ -50,6 +50,7 @@ def _met(ok: bool) -> str:
 def _cluster_figures(nm: int) -> dict:
     """Start/stop [s], RSS per idle worker and after one case [MiB], per-task overhead [s] (no-op tasks)."""
     dask.config.set(QUIET_DASK)  # (this benchmark process only: as the engine's cluster)
+    os.environ.pop("MALLOC_TRIM_THRESHOLD_", None)  # (as the engine: no trim threshold for the workers)
     t0 = time.perf_counter()
     cluster = LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None,
                            host="127.0.0.1", env=dict(WORKER_ENV), silence_logs=40)

@@ -55,9 +55,17 @@ WORKER_ENV = {"OPENBLAS_NUM_THREADS": "1", "OMP_NUM_THREADS": "1", "MKL_NUM_THRE
 #: CPU per 20-mode case measured in a worker, and on an oversubscribed machine every GIL hand-over waits for
 #: the OS to schedule the sampler), event-loop health tick 1 s instead of 20 ms, memory and system monitors
 #: every 1-2 s instead of 0.1-0.5 s
+#: every 1-2 s instead of 0.1-0.5 s; and **no** ``MALLOC_TRIM_THRESHOLD_=65536`` in the workers' environment
+#: (Dask's default: glibc then returns freed memory to the OS at once and fixes its mmap threshold, so the
+#: 30 MB temporaries of every FD chunk are faulted in afresh: 8,400-9,500 page faults and 31-43 ms of system
+#: CPU per 20-mode case in a worker against 3,000 and 10 ms without it, measured per thread with getrusage)
 QUIET_DASK = {"distributed.worker.profile.enabled": False, "distributed.admin.tick.interval": "1s",
               "distributed.worker.memory.monitor-interval": "1s",
-              "distributed.admin.system-monitor.interval": "2s"}
+              "distributed.admin.system-monitor.interval": "2s",
+              "distributed.nanny.pre-spawn-environ.MALLOC_TRIM_THRESHOLD_": None}
+#: the value Dask's nanny leaves in this process's environment after spawning a worker (it updates
+#: ``os.environ`` with its pre-spawn variables), which later workers would inherit
+_DASK_TRIM = ("MALLOC_TRIM_THRESHOLD_", "65536")
 
 
 @dataclass
@@ -179,7 +187,8 @@ def _own_session() -> int:
     compute 4x slower per case). As session leaders they compete like any other program. Returns the new
     session id (the pid), or 0 where not possible."""
     try:
-        return os.setsid()
+        os.setsid()
+        return os.getsid(0)
     except (OSError, AttributeError):  # already a session/group leader, or not POSIX
         return 0
 
@@ -247,6 +256,8 @@ def _run_cluster(spec, store, todo, skipped, payload, write, t0, scheduler, n_wo
 
     cluster = None
     if scheduler is None:
+        if os.environ.get(_DASK_TRIM[0]) == _DASK_TRIM[1]:  # left by an earlier cluster of this process
+            del os.environ[_DASK_TRIM[0]]
         cluster = LocalCluster(n_workers=n_workers, threads_per_worker=1, processes=True,
                                dashboard_address=None, host="127.0.0.1", env=dict(WORKER_ENV),
                                silence_logs=40)

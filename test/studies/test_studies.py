@@ -166,9 +166,16 @@ def test_serial_and_local_cluster_are_bit_identical_with_a_killed_worker(tmp_pat
             os.kill(pids[0], signal.SIGKILL)
             killed.append(pids[0])
 
-    s = run_study(spec, dist, n_workers=2, progress=progress,
-                  on_client=lambda client: pids.extend(client.run(os.getpid).values()))
+    seen = {}
+
+    def on_client(client):
+        pids.extend(client.run(os.getpid).values())
+        seen.update(client.run(_worker_state))
+
+    s = run_study(spec, dist, n_workers=2, progress=progress, on_client=on_client)
     assert killed and len(pids) == 2
+    # each worker its own session (CPU share under autogroup), Dask's trim threshold not in its environment
+    assert sorted(seen.values()) == sorted((p, None) for p in pids), seen
     n_bad = sum(c.bridge == "nosuch_bridge" for c in spec.cases)
     assert s.failed == n_bad and s.done == len(spec.cases) - n_bad  # failing cases recorded, the rest done
     assert {f["key"] for f in dist.failures()} == {c.key for c in spec.cases if c.bridge == "nosuch_bridge"}
@@ -178,6 +185,10 @@ def test_serial_and_local_cluster_are_bit_identical_with_a_killed_worker(tmp_pat
     for k in a:
         for name in a[k]:
             assert np.array_equal(a[k][name], b[k][name]), (k, name)
+
+
+def _worker_state():
+    return os.getsid(0), os.environ.get("MALLOC_TRIM_THRESHOLD_")
 
 
 def test_interrupt_then_resume_is_complete_and_identical(tmp_path):
