@@ -101,12 +101,13 @@ def _shard_write(spec, src: Store, tmp: Path, size: int) -> tuple[float, float]:
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog="skewwind bench study", description=__doc__.splitlines()[0])
-    ap.add_argument("--quick", action="store_true", help="16 cases of 10 modes, 1 pair, instead of 96 of 20")
+    ap.add_argument("--quick", action="store_true",
+                    help="16 cases of 10 modes, 1 pair, instead of 48 of 20, 3 pairs")
     ap.add_argument("--cases", type=int, default=None, help="FD cases (the issue's figure: 1000)")
     ap.add_argument("--n-modes", type=int, default=None)
     ap.add_argument("--repeats", type=int, default=None, help="serial/cluster pairs, interleaved (default 3)")
     a = ap.parse_args(argv)
-    n_cases = a.cases or (16 if a.quick else 96)
+    n_cases = a.cases or (16 if a.quick else 48)
     nm = a.n_modes or (10 if a.quick else 20)
     reps = a.repeats or (1 if a.quick else 3)
     os.environ.update(WORKER_ENV)
