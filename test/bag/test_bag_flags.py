@@ -4,13 +4,10 @@ overwrite, loop, delay, --clock opt-in and start-paused with resume by parameter
 from __future__ import annotations
 
 from pathlib import Path
-import re
-import signal
 import subprocess
 import sys
-import threading
-import time
 
+from proc_helpers import LineProc
 import pytest
 
 pytest.importorskip("rclpy")
@@ -26,60 +23,29 @@ CLI = [sys.executable, "-m", "skewwind_ros.cli.main"]
 A1 = sensor_topic("anemometer", "a1")
 
 
-class _Proc:
-    """A process whose merged output is read in a thread; tests wait on what it says."""
-
-    def __init__(self, cmd, env):
-        self.proc = subprocess.Popen(cmd, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
-                                     text=True)
-        self.lines: list[str] = []
-        self._cv = threading.Condition()
-        self._t = threading.Thread(target=self._read, daemon=True)
-        self._t.start()
-
-    def _read(self):
-        for line in self.proc.stdout:
-            with self._cv:
-                self.lines.append(line)
-                self._cv.notify_all()
-
-    def wait_line(self, pattern: str, timeout: float = 120.0, count: int = 1) -> None:
-        end = time.monotonic() + timeout
-        with self._cv:
-            while sum(1 for ln in self.lines if re.search(pattern, ln)) < count:
-                left = end - time.monotonic()
-                assert left > 0 and self.proc.poll() is None, f"no {pattern!r}:\n" + "".join(self.lines)
-                self._cv.wait(min(left, 0.5))
-
-    def finish(self, sigint: bool = True, timeout: float = 60.0) -> str:
-        if sigint and self.proc.poll() is None:
-            self.proc.send_signal(signal.SIGINT)
-        try:
-            self.proc.wait(timeout=timeout)
-        finally:
-            if self.proc.poll() is None:
-                self.proc.kill()
-                self.proc.wait()
-            self._t.join(timeout=10)
-            self.proc.stdout.close()
-        return "".join(self.lines)
+def _record_while_publishing(env, record_args: list[str], n: int, topics: str, wait: str) -> str:
+    """``skewwind record RECORD_ARGS`` while bag_topics_pub.py publishes ``n`` messages on each of ``topics``
+    (once every topic of ``wait`` has a subscriber); returns the recorder's output after its clean exit."""
+    rec = LineProc([*CLI, "record", *record_args], env)
+    try:
+        rec.wait_line("recording to")
+        pub = subprocess.run([sys.executable, str(HERE / "bag_topics_pub.py"), str(n), topics, wait], env=env,
+                             capture_output=True, text=True, timeout=120)
+        assert pub.returncode == 0, pub.stdout + pub.stderr
+        log = rec.finish()
+        assert rec.proc.returncode == 0, log
+    finally:
+        rec.finish()
+    return log
 
 
 @pytest.mark.ros
 @pytest.mark.timeout(300)
 def test_record_all_with_exclude_topics_and_exclude_regex(ros_env, tmp_path):
     out = tmp_path / "rec"
-    rec = _Proc([*CLI, "record", "-a", "--exclude-topics", "/t/b", DIAGNOSTICS_TOPIC, "--exclude-regex",
-                 "^/u/b$", "-o", str(out), "--chunk-interval-s", "0.2"], ros_env)
-    try:
-        rec.wait_line("recording to")
-        pub = subprocess.run([sys.executable, str(HERE / "bag_topics_pub.py"), "300", "/t/a,/t/b,/u/a,/u/b",
-                              "/t/a,/u/a"], env=ros_env, capture_output=True, text=True, timeout=120)
-        assert pub.returncode == 0, pub.stdout + pub.stderr
-        log = rec.finish()
-        assert rec.proc.returncode == 0, log
-    finally:
-        rec.finish()
+    args = ["-a", "--exclude-topics", "/t/b", DIAGNOSTICS_TOPIC, "--exclude-regex", "^/u/b$", "-o", str(out),
+            "--chunk-interval-s", "0.2"]
+    log = _record_while_publishing(ros_env, args, 300, "/t/a,/t/b,/u/a,/u/b", "/t/a,/u/a")
     got = BagReader(out)
     # /t/b and the recorder's own /diagnostics by name, /u/b by regex, /rosout by default
     assert set(got.topics) == {"/t/a", "/u/a"}, log
@@ -99,17 +65,8 @@ def test_record_regex_and_overwrite(ros_env, tmp_path):
     err = [ln for ln in res.stderr.splitlines() if ln.strip()]
     assert len(err) == 1 and "is not empty" in err[0] and "--overwrite" in err[0], res.stderr
     assert (out / "rec_0.mcap").read_bytes() == b"an old bag"  # refused: nothing touched
-    rec = _Proc([*CLI, "record", "-e", "^/t/", "-o", str(out), "--overwrite", "--chunk-interval-s", "0.2"],
-                ros_env)
-    try:
-        rec.wait_line("recording to")
-        pub = subprocess.run([sys.executable, str(HERE / "bag_topics_pub.py"), "200", "/t/a,/u/a", "/t/a"],
-                             env=ros_env, capture_output=True, text=True, timeout=120)
-        assert pub.returncode == 0, pub.stdout + pub.stderr
-        log = rec.finish()
-        assert rec.proc.returncode == 0, log
-    finally:
-        rec.finish()
+    args = ["-e", "^/t/", "-o", str(out), "--overwrite", "--chunk-interval-s", "0.2"]
+    _record_while_publishing(ros_env, args, 200, "/t/a,/u/a", "/t/a")
     got = BagReader(out)
     assert got.report.intact and set(got.topics) == {"/t/a"} and got.topics["/t/a"].count == 200
     assert (out / "notes.txt").read_text() == "mine"  # only the old bag's files are replaced
@@ -128,7 +85,7 @@ def test_replay_loop_delay_and_clock(ros_env, tmp_path, bag5):
     src, written = bag5
     sent = [d for t, d, _ts in written if t == A1]
     rec = _start_recorder(ros_env, tmp_path / "got", f"^{A1}$|^{CLOCK_TOPIC}$")
-    rp = _Proc([*CLI, "replay", str(src), "-l", "-r", "20", "-d", "0.2", "--clock", "100", "-e", f"^{A1}$",
+    rp = LineProc([*CLI, "replay", str(src), "-l", "-r", "20", "-d", "0.2", "--clock", "100", "-e", f"^{A1}$",
                 "--wait-subscribers", "60"], ros_env)
     try:
         rp.wait_line(r"\[replay\] loop: pass 2 done")
@@ -154,8 +111,9 @@ def test_replay_loop_delay_and_clock(ros_env, tmp_path, bag5):
 def test_replay_start_paused_resumes_by_parameter_and_has_no_clock_by_default(ros_env, tmp_path, bag5):
     src, written = bag5
     n = sum(1 for t, _d, _ts in written if t == A1)
-    rec = _start_recorder(ros_env, tmp_path / "got", f"^{A1}$|^{CLOCK_TOPIC}$")
-    rp = _Proc([*CLI, "replay", str(src), "-p", "-r", "10", "--topics", A1, DESCRIPTION_TOPIC,
+    # the recorder takes both replayed topics: replay's --wait-subscribers finds a subscriber on each at once
+    rec = _start_recorder(ros_env, tmp_path / "got", f"^{A1}$|^{CLOCK_TOPIC}$|^{DESCRIPTION_TOPIC}$")
+    rp = LineProc([*CLI, "replay", str(src), "-p", "-r", "10", "--topics", A1, DESCRIPTION_TOPIC,
                 "--wait-subscribers", "60"], ros_env)
     try:
         rp.wait_line(r"\[replay\] paused after 0 messages")
@@ -168,7 +126,8 @@ def test_replay_start_paused_resumes_by_parameter_and_has_no_clock_by_default(ro
     finally:
         rp.finish()
         log = rec.stop()
-    assert "[replay] resumed after 0 messages" in out
+    assert "[replay] resumed after 0 messages" in out and "without subscribers" not in out, out
     got = BagReader(tmp_path / "got")
     assert got.topics[A1].count == n, log  # everything, once, after the resume
+    assert got.topics[DESCRIPTION_TOPIC].count == 1, log
     assert CLOCK_TOPIC not in got.topics  # no /clock unless --clock (rosbag2's default)

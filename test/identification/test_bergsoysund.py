@@ -7,19 +7,17 @@ import json
 from pathlib import Path
 import re
 import shlex
-import signal
 import subprocess
 import sys
-import threading
-import time
 
 import numpy as np
+from proc_helpers import LineProc
 import pytest
 
 pytest.importorskip("rclpy")
 
 from skewwind_ros.bag.reader import BagReader  # noqa: E402
-from skewwind_ros.contract import NAMESPACE, ros_name, sensor_topic  # noqa: E402
+from skewwind_ros.contract import DESCRIPTION_TOPIC, NAMESPACE, ros_name, sensor_topic  # noqa: E402
 
 BERG = Path(__file__).resolve().parents[2].parent / "shared" / "data" / "bergsoysund"
 BERG_NPZ = BERG / "NTNU142M-2014-11-16_11-02-45_low.npz"
@@ -53,45 +51,10 @@ def readme_demo() -> list[list[str]]:
     return cmds
 
 
-class _Recorder:
-    """The recorder node as a process, its output read in a thread (waits on what it says, not on sleeps)."""
-
-    def __init__(self, env, out, regex):
-        self.proc = subprocess.Popen([sys.executable, "-m", "skewwind_ros.nodes.recorder", "--ros-args", "-p",
-                                      f"output:={out}", "-p", f"regex:={regex}", "-p",
-                                      "discovery_period_s:=0.05"],
-                                     env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
-        self.lines: list[str] = []
-        self._cv = threading.Condition()
-        self._t = threading.Thread(target=self._read, daemon=True)
-        self._t.start()
-
-    def _read(self):
-        for line in self.proc.stdout:
-            with self._cv:
-                self.lines.append(line)
-                self._cv.notify_all()
-
-    def wait_started(self, timeout=120.0):
-        end = time.monotonic() + timeout
-        with self._cv:
-            while not any("recording to" in ln for ln in self.lines):
-                left = end - time.monotonic()
-                assert left > 0 and self.proc.poll() is None, "no recorder:\n" + "".join(self.lines)
-                self._cv.wait(min(left, 0.5))
-
-    def stop(self) -> str:
-        if self.proc.poll() is None:
-            self.proc.send_signal(signal.SIGINT)
-        try:
-            self.proc.wait(timeout=120)
-        finally:
-            if self.proc.poll() is None:
-                self.proc.kill()
-                self.proc.wait()
-            self._t.join(timeout=10)
-            self.proc.stdout.close()
-        return "".join(self.lines)
+def _recorder(env, out, regex) -> LineProc:
+    """The recorder node as a process (wait for its "recording to" line, then finish it)."""
+    return LineProc([sys.executable, "-m", "skewwind_ros.nodes.recorder", "--ros-args", "-p",
+                     f"output:={out}", "-p", f"regex:={regex}", "-p", "discovery_period_s:=0.05"], env)
 
 
 @pytest.mark.skipif(not BERG_NPZ.exists(), reason=f"the Bergsoysund recording is not at {BERG} (it is beside "
@@ -109,22 +72,25 @@ def test_import_replay_validate_oma_with_no_remaps(ros_env, tmp_path):
     assert imp.returncode == 0, imp.stderr
     rep = json.loads(imp.stdout)
     live = [s for s in sensors if s not in dead]
-    assert set(rep["topics"]) - {f"{NAMESPACE}bridge/description"} == {
+    assert set(rep["topics"]) - {DESCRIPTION_TOPIC} == {
         sensor_topic("accelerometer", ros_name(s)) for s in live}
     assert set(rep["gaps"]) == dead and all(rep["gaps"][s]["samples_missing"] == n for s in dead)
 
-    # replay every topic, as it is (no --remap), into the recorder
+    # replay every topic, as it is (no --remap), into the recorder; it records every one of them (the bridge
+    # description too), so replay's --wait-subscribers finds a subscriber on each and starts at once
     got = tmp_path / "replayed"
-    rec = _Recorder(ros_env, got, f"^{NAMESPACE}accelerometer/")
+    rec = _recorder(ros_env, got, f"^{NAMESPACE}accelerometer/|^{re.escape(DESCRIPTION_TOPIC)}$")
     try:
-        rec.wait_started()
+        rec.wait_line("recording to")
         rp = _cli("replay", bag, "--mode", "fast", "--wait-subscribers", "120", "--no-clock", env=ros_env)
         assert rp.returncode == 0, rp.stdout + rp.stderr
         assert "Invalid" not in rp.stderr and re.search(r"published \d+ messages", rp.stdout), rp.stdout
+        assert "without subscribers" not in rp.stderr, rp.stderr
     finally:
-        log = rec.stop()
+        log = rec.finish(timeout=120)
     r = BagReader(got)
     assert r.report.intact, log
+    assert r.topics[DESCRIPTION_TOPIC].count == 1, log
     for s in live:
         t = sensor_topic("accelerometer", ros_name(s))
         assert r.topics[t].count == n, (t, r.topics[t].count)
