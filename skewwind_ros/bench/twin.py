@@ -28,8 +28,6 @@ os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 os.environ.setdefault("OMP_NUM_THREADS", "1")
 
 import argparse  # noqa: E402
-from collections.abc import Iterator
-from contextlib import contextmanager
 from pathlib import Path  # noqa: E402
 import subprocess
 import sys  # noqa: E402
@@ -39,11 +37,11 @@ import time  # noqa: E402
 
 import numpy as np  # noqa: E402
 import rclpy
-from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 import yaml  # noqa: E402
 
 from skewwind_ros import msgs
+from skewwind_ros.bench._node import bench_node  # also bench bag's and bench estimation's (from here)
 from skewwind_ros.bench._stalls import StallMonitor, latency_stats, pipe_hop_floor, timer_floor
 from skewwind_ros.configkit import load_yaml  # noqa: E402
 from skewwind_ros.contract import SENSORS_TOPIC, WIND_TOPIC  # noqa: E402
@@ -178,25 +176,6 @@ def _pipeline_result(mode: str, arrivals: list[tuple[float, int, int]], n_total:
         return {"rtf": sim_span / span, "wall_s": span, "messages": len(arrivals)}
     a = np.array([(s * 1e-9, t) for t, s, _ in arrivals[20:]]).reshape(-1, 2)  # skip the start-up transient
     return latency_stats(a[:, 0], a[:, 1], mon)
-
-
-@contextmanager
-def bench_node(env: dict) -> Iterator[tuple[Node, SingleThreadedExecutor]]:
-    """The benchmark's own ROS node ("bench") and its executor in a context of their own, with ``env``'s
-    ROS environment (domain, discovery) applied while it lives; everything torn down on exit."""
-    restore_env = apply_ros_environment(env)
-    ctx = rclpy.Context()
-    rclpy.init(context=ctx)
-    node = rclpy.create_node("bench", context=ctx)
-    ex = SingleThreadedExecutor(context=ctx)
-    ex.add_node(node)
-    try:
-        yield node, ex
-    finally:
-        ex.remove_node(node)
-        node.destroy_node()
-        rclpy.shutdown(context=ctx)
-        restore_env()
 
 
 def _pipeline(cfg_path: Path, env: dict, mode: str, sim_s: float, aero_mode: str, block: int,

@@ -51,29 +51,14 @@ def supervised(nodes: list[dict], env: dict, tmp_path):
         sup.stop()
 
 
-@contextlib.contextmanager
 def ros_node(env: dict, name: str = "collector"):
-    """An rclpy context + node in this process on the test's ROS domain (loopback discovery)."""
-    import rclpy
-    from rclpy.executors import SingleThreadedExecutor
+    """An rclpy context + node in this process on the test's ROS domain (``env``'s, loopback discovery):
+    the benchmarks' harness (``skewwind_ros.bench._node.bench_node``), a context manager of (node,
+    executor)."""
+    # lazy: rclpy only where a test has it (the importers skip without it)
+    from skewwind_ros.bench._node import bench_node
 
-    from skewwind_ros.nodes.rosenv import apply_ros_environment
-
-    restore_env = apply_ros_environment({"ROS_DOMAIN_ID": env["ROS_DOMAIN_ID"],
-                                         "ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST"})
-    ctx = rclpy.Context()
-    rclpy.init(context=ctx, domain_id=int(env["ROS_DOMAIN_ID"]))
-    node = rclpy.create_node(name, context=ctx)
-    ex = SingleThreadedExecutor(context=ctx)
-    ex.add_node(node)
-    try:
-        yield node, ex
-    finally:
-        ex.remove_node(node)
-        node.destroy_node()
-        ex.shutdown()
-        rclpy.shutdown(context=ctx)
-        restore_env()
+    return bench_node(env, name)
 
 
 def spin_until(ex, cond, timeout: float, step: float = 0.02) -> bool:
