@@ -3,6 +3,7 @@ the detectability limits of the augmented filter, and consistency on data drawn 
 
 from __future__ import annotations
 
+from estimation_draw import draw_from_model
 import numpy as np
 import pytest
 from scipy.integrate import quad
@@ -101,17 +102,7 @@ def test_steady_state_smoother_equals_brute_force_rts_in_the_interior(section):
 def test_consistent_on_data_drawn_from_the_model(section):
     """NIS mean = number of channels, +-2 sigma coverage ~ 95 % of the true states."""
     m = _model(section)
-    Phi, Qd = m.discrete
-    rng = np.random.default_rng(2)
-    n_t, n = 20000, Phi.shape[0]
-    Lq = np.linalg.cholesky(Qd + 1e-30 * np.eye(n))
-    x = np.zeros(n)
-    X = np.empty((n_t, n))
-    W = rng.standard_normal((n_t, n)) @ Lq.T
-    for k in range(n_t):
-        x = Phi @ x + W[k]
-        X[k] = x
-    y = X @ m.H.T + rng.standard_normal((n_t, len(m.channels))) * np.sqrt(m.R)
+    X, y = draw_from_model(m, 20000, np.random.default_rng(2))
     kf = SteadyStateFilter(m)
     res = kf.filter(y)
     assert res.nis[500:].mean() == pytest.approx(len(m.channels), rel=0.05)
@@ -175,15 +166,8 @@ def test_sporadic_missing_samples_cost_few_riccati_solutions(section):
     """Random NaNs in every channel (dozens of patterns): a handful of Riccati solutions, finite estimates
     that stay within their stated band of the true states (data drawn from the model)."""
     m = _model(section)
-    Phi, Qd = m.discrete
     rng = np.random.default_rng(8)
-    n_t, n = 6000, Phi.shape[0]
-    L = np.linalg.cholesky(Qd + 1e-30 * np.eye(n))
-    x, X = np.zeros(n), np.empty((n_t, n))
-    for k, w in enumerate(rng.standard_normal((n_t, n)) @ L.T):
-        x = Phi @ x + w
-        X[k] = x
-    y = X @ m.H.T + rng.standard_normal((n_t, len(m.channels))) * np.sqrt(m.R)
+    X, y = draw_from_model(m, 6000, rng)
     y[rng.random(y.shape) < 0.02] = np.nan
     kf = SteadyStateFilter(m)
     res = kf.filter(y)

@@ -3,6 +3,7 @@ clears by itself, a dead channel degrading to the others and coming back, and no
 
 from __future__ import annotations
 
+from estimation_draw import draw_from_model
 import numpy as np
 import pytest
 
@@ -19,15 +20,7 @@ def drawn():
     sens = [make_sensor(br, f"a{i}", "accelerometer", br.length * f, (0.0, y, 0.0))
             for i, (f, y) in enumerate(((0.3, 3.0), (0.7, -3.0)))]
     model = EstimatorModel(modal, 0.05, flat_load_model(modal, 1e4), sens, {"accelerometer": 0.01})
-    Phi, Qd = model.discrete
-    rng = np.random.default_rng(4)
-    n_t, n = 6000, Phi.shape[0]
-    L = np.linalg.cholesky(Qd + 1e-30 * np.eye(n))
-    x, X = np.zeros(n), np.empty((n_t, n))
-    for k, w in enumerate(rng.standard_normal((n_t, n)) @ L.T):
-        x = Phi @ x + w
-        X[k] = x
-    y = X @ model.H.T + rng.standard_normal((n_t, len(model.channels))) * np.sqrt(model.R)
+    X, y = draw_from_model(model, 6000, np.random.default_rng(4))
     return model, X, y
 
 
