@@ -32,16 +32,21 @@ return n;
 BLUE, ORANGE, GREEN, RED = (0x15, 0x65, 0xC0), (0xEF, 0x6C, 0x00), (0x2E, 0x7D, 0x32), (0xC6, 0x28, 0x28)
 
 
+def _open_page(procs, browser, spec: dict) -> None:
+    """A dashboard node (any free port) and the contract publisher of ``spec``, both ready; the page open."""
+    dash = procs(node_args("dashboard", "--port", "0"))
+    url = re.search(r"http://\S+/", dash.wait_line("dashboard: serving")).group(0)
+    procs(publisher_args(spec)).wait_line("contract_publisher: ready")
+    browser.get(url)
+
+
 @pytest.mark.ros
 @pytest.mark.browser
 @pytest.mark.timeout(300)
 def test_history_charts_draw_the_feed_and_zoom(procs, browser):
     from selenium.webdriver.common.action_chains import ActionChains
 
-    dash = procs(node_args("dashboard", "--port", "0"))
-    url = re.search(r"http://\S+/", dash.wait_line("dashboard: serving")).group(0)
-    procs(publisher_args(SPEC)).wait_line("contract_publisher: ready")
-    browser.get(url)
+    _open_page(procs, browser, SPEC)
     # enough history for lines: 5 s of samples on every chart (points counted by the page as it draws)
     _wait(browser, "const c = window.__skewwind.charts, h = window.__skewwind.history; return c && h && "
                    "h.response && h.response.measured && "
@@ -91,10 +96,7 @@ TREND = {"usable": True, "reason": "", "indicator": "damping", "variable": "U", 
 @pytest.mark.timeout(300)
 def test_estimate_and_damping_trend_panels_draw(procs, browser):
     spec = {**SPEC, "estimated": {"S1": 0.015}, "estimated_std": 0.003, "trend": TREND}
-    dash = procs(node_args("dashboard", "--port", "0"))
-    url = re.search(r"http://\S+/", dash.wait_line("dashboard: serving")).group(0)
-    procs(publisher_args(spec)).wait_line("contract_publisher: ready")
-    browser.get(url)
+    _open_page(procs, browser, spec)
     _wait(browser, "const p = window.__skewwind, c = p.charts, h = p.history, t = p.trend; return c && h && "
                    "h.response && h.response.estimated && h.response.measured && c['chart-estimate'] && "
                    "c['chart-estimate'].points >= 40 && t && t.points === 4", timeout=120)

@@ -31,16 +31,24 @@
     return (f < 1.5 ? 1 : f < 3 ? 2 : f < 7 ? 5 : 10) * p;
   }
 
-  // ---- drawing: one chart = shaded min/max band + mean line per series, shared time axis
-  function draw(id, t0, t1, series, opts) {
+  // ---- a chart's canvas at the device's pixel ratio, cleared: {cv, g, W, H} (CSS pixels), null if absent
+  function canvas(id, w0, h0) {
     const cv = $(id);
-    if (!cv) return;
+    if (!cv) return null;
     const dpr = window.devicePixelRatio || 1;
-    const W = cv.clientWidth || 600, H = cv.clientHeight || 150;
+    const W = cv.clientWidth || w0, H = cv.clientHeight || h0;
     if (cv.width !== Math.round(W * dpr)) { cv.width = Math.round(W * dpr); cv.height = Math.round(H * dpr); }
     const g = cv.getContext("2d");
     g.setTransform(dpr, 0, 0, dpr, 0, 0);
     g.clearRect(0, 0, W, H);
+    return { cv, g, W, H };
+  }
+
+  // ---- drawing: one chart = shaded min/max band + mean line per series, shared time axis
+  function draw(id, t0, t1, series, opts) {
+    const c = canvas(id, 600, 150);
+    if (!c) return;
+    const { cv, g, W, H } = c;
     const L = 56, R = 10, T = 16, B = 22, pw = W - L - R, ph = H - T - B;
     let lo = Infinity, hi = -Infinity, n = 0;
     for (const s of series) for (let k = 0; k < s.t.length; k++) {
@@ -182,14 +190,9 @@
   // ---- measured damping vs wind speed (the flutter monitor's trend document, from the pushed snapshot):
   // windows with +-2 sigma error bars, the fit, its zero crossing U_cr with the interval, the predicted U_cr
   function drawTrend(tr, predictedFallback) {
-    const cv = $("chart-trend");
-    if (!cv) return;
-    const dpr = window.devicePixelRatio || 1;
-    const W = cv.clientWidth || 400, H = cv.clientHeight || 200;
-    if (cv.width !== Math.round(W * dpr)) { cv.width = Math.round(W * dpr); cv.height = Math.round(H * dpr); }
-    const g = cv.getContext("2d");
-    g.setTransform(dpr, 0, 0, dpr, 0, 0);
-    g.clearRect(0, 0, W, H);
+    const c = canvas("chart-trend", 400, 200);
+    if (!c) return;
+    const { cv, g, W, H } = c;
     const L = 56, R = 10, T = 16, B = 30, pw = W - L - R, ph = H - T - B;
     const U = tr ? tr.U_mps : [], y = tr ? tr.y : [], s = tr ? tr.y_std : [];
     const pred = tr && tr.U_cr_predicted_mps !== null ? tr.U_cr_predicted_mps : num(predictedFallback);
