@@ -9,9 +9,8 @@ import shutil
 import signal
 import subprocess
 import sys
-import threading
-import time
 
+from proc_helpers import LineProc
 import pytest
 
 pytest.importorskip("rclpy")
@@ -24,38 +23,17 @@ from skewwind_ros.contract import CLOCK_TOPIC, NAMESPACE, sensor_topic
 HERE = Path(__file__).parent
 
 
-class _Recorder:
+class _Recorder(LineProc):
     """The recorder node as a process; its output read in a thread, so that a test waits on what it says
     (never on a sleep: under load a node takes seconds to start)."""
 
     def __init__(self, env, out, regex):
-        self.proc = subprocess.Popen([sys.executable, "-m", "skewwind_ros.nodes.recorder", "--ros-args", "-p",
-                                      f"output:={out}", "-p", f"regex:={regex}", "-p",
-                                      "discovery_period_s:=0.05", "-p", "chunk_interval_s:=0.2"],
-                                     env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
-        self.lines: list[str] = []
-        self._cv = threading.Condition()
-        self._reader = threading.Thread(target=self._read, daemon=True)
-        self._reader.start()
-
-    def _read(self):
-        for line in self.proc.stdout:
-            with self._cv:
-                self.lines.append(line)
-                self._cv.notify_all()
-
-    def wait_for(self, pred, what: str, timeout: float = 120.0):
-        """Wait until ``pred(lines)`` holds (``timeout`` only bounds a hang); returns its value."""
-        end = time.monotonic() + timeout
-        with self._cv:
-            while not (v := pred(self.lines)):
-                left = end - time.monotonic()
-                assert left > 0 and self.proc.poll() is None, f"recorder: no {what}:\n" + "".join(self.lines)
-                self._cv.wait(min(left, 0.5))
-        return v
+        super().__init__([sys.executable, "-m", "skewwind_ros.nodes.recorder", "--ros-args", "-p",
+                          f"output:={out}", "-p", f"regex:={regex}", "-p", "discovery_period_s:=0.05", "-p",
+                          "chunk_interval_s:=0.2"], env)
 
     def wait_started(self):
-        self.wait_for(lambda ls: any("recording to" in ln for ln in ls), "start")
+        self.wait_for(lambda ls: any("recording to" in ln for ln in ls), "recorder start")
 
     def wait_flushed(self, n: int):
         """Until at least ``n`` messages are in closed chunks ("[recorder] flushed N")."""
@@ -63,21 +41,11 @@ class _Recorder:
             got = [int(m.group(1)) for ln in ls if (m := re.match(r"\[recorder\] flushed (\d+)", ln))]
             return bool(got) and got[-1] >= n
 
-        self.wait_for(flushed, f"{n} messages flushed")
+        self.wait_for(flushed, f"{n} messages flushed by the recorder")
 
     def stop(self) -> str:
         """SIGINT (the recorder takes what was delivered, closes the bag); returns its output."""
-        if self.proc.poll() is None:
-            self.proc.send_signal(signal.SIGINT)
-        try:
-            self.proc.wait(timeout=60)
-        finally:
-            if self.proc.poll() is None:
-                self.proc.kill()
-                self.proc.wait()
-            self._reader.join(timeout=10)
-            self.proc.stdout.close()
-        return "".join(self.lines)
+        return self.finish()
 
 
 def _start_recorder(env, out, regex) -> _Recorder:
