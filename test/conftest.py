@@ -11,6 +11,14 @@ import os
 
 import pytest
 
+# One BLAS thread for the whole session and every process it starts (as the node supervisor, ``skewwind run``
+# and the benchmarks do): small products, and on 2 shared cores a second BLAS thread only spins against the
+# other processes (measured beside the other test runs at load ~10: estimation core+stream+ssi tests 38 s ->
+# 15 s wall, 17.5 -> 7.8 s CPU). Set here, before anything in the session imports numpy; a caller's own
+# setting wins.
+for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
+    os.environ.setdefault(_var, "1")
+
 
 @pytest.fixture
 def ros_env(tmp_path):
