@@ -99,7 +99,7 @@ def _shard_write(spec, src: Store, tmp: Path, size: int) -> tuple[float, float]:
     return statistics.median(ts), kib
 
 
-def main(argv: list[str] | None = None) -> int:
+def main(argv: list[str] | None = None) -> int:  # long: one benchmark report, a section per figure in order
     ap = argparse.ArgumentParser(prog="skewwind bench study", description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true",
                     help="16 cases of 10 modes, 1 pair, instead of 48 of 20, 3 pairs")

@@ -195,7 +195,7 @@ def _own_session() -> int:
 
 def _run_dask(client, payload: dict, todo: list, size: int, n_workers: int, write: _Writer) -> None:
     """Batches on the cluster, at most ``2 n_workers`` in flight (module docstring)."""
-    from dask.distributed import as_completed
+    from dask.distributed import as_completed  # lazy: Dask only on clusters
 
     [pl] = client.scatter([payload], broadcast=True)  # one future (a bare dict would scatter per key)
     pending = iter(_batches(todo, size))
@@ -252,7 +252,7 @@ def run_study(spec, store: Store, *, serial: bool = False, scheduler: str | None
 
 def _run_cluster(spec, store, todo, skipped, payload, write, t0, scheduler, n_workers, connect_timeout_s,
                  on_client, batch_size) -> RunSummary:
-    from dask.distributed import Client, LocalCluster
+    from dask.distributed import Client, LocalCluster  # lazy: Dask only on clusters
 
     cluster = None
     if scheduler is None:

@@ -12,6 +12,7 @@ the default profile. The node runs the bag's model and rate (100 modes, 5 Hz: it
 from __future__ import annotations
 
 from pathlib import Path
+import re
 import subprocess
 import sys
 
@@ -63,9 +64,12 @@ def test_node_estimates_every_sample_of_a_1x_replay(ros_env, tmp_path):
         assert spin_until(ex, lambda: any(lv == 0 and "Riccati solved" in m
                                           for lv, m in status.get("model", [])), 400.0), \
             (status.get("model", [])[-3:], log.getvalue()[-3000:])
+        # the measured sensor topics of the bag (the per-sensor topics' prefixes, from the contract)
+        prefixes = [re.escape(sensor_topic(k, "X")[:-1]) for k in ("accelerometer", "gnss")]
+        measured_re = "^(" + "|".join(prefixes) + ")"
         # the test's node has no subscription on the sensor topics: replay waits for the estimator's
         rp = subprocess.Popen([sys.executable, "-m", "skewwind_ros.cli.main", "replay", str(bag), "--end",
-                               f"{SLICE_S:g}", "-e", r"^/skewwind/(accelerometer|gnss)/",
+                               f"{SLICE_S:g}", "-e", measured_re,
                                "--wait-subscribers", "300"],
                               env=ros_env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
         try:
