@@ -8,8 +8,11 @@ from pathlib import Path
 import re
 import subprocess
 import sys
+import time
 
-__all__ = ["whole_process"]
+import numpy as np
+
+__all__ = ["whole_process", "timed"]
 
 
 def whole_process(module_args: list[str], env: dict[str, str] | None = None,
@@ -31,3 +34,14 @@ def whole_process(module_args: list[str], env: dict[str, str] | None = None,
     cpu = sum(float(x) for x in re.findall(r"(?:User|System) time \(seconds\): ([\d.]+)", e))
     rss = float(re.search(r"Maximum resident set size \(kbytes\): (\d+)", e).group(1)) / 1024
     return wall, cpu, rss
+
+
+def timed(fn, repeat: int):
+    """(last result, median wall [s], median CPU [s] of this process) of ``repeat`` calls of ``fn()``."""
+    ws, cs, out = [], [], None
+    for _ in range(repeat):
+        c0, t0 = time.process_time(), time.perf_counter()
+        out = fn()
+        ws.append(time.perf_counter() - t0)
+        cs.append(time.process_time() - c0)
+    return out, float(np.median(ws)), float(np.median(cs))

@@ -126,22 +126,19 @@ def _time_writes(tmp: Path, items: list, tables: bool) -> tuple[Path, int, float
     w.close()
     t_ours = time.perf_counter() - t0
     cdr = [(topic, typ, serialize_message(m), t) for topic, typ, m, t in items]
-    t0 = time.perf_counter()
-    w = BagWriter(tmp / f"ours_raw_{tables}", chunk_interval_s=None)
-    for topic, typ, _d, _t in cdr[: 1 + 6 * tables + 16]:
-        w.add_topic(topic, typ)
-    for topic, _typ, d, t in cdr:
-        w.write(topic, d, t)
-    w.close()
-    t_raw = time.perf_counter() - t0
-    t0 = time.perf_counter()
-    w = BagWriter(tmp / f"ours_thread_{tables}", chunk_interval_s=None, chunk_thread=True)
-    for topic, typ, _d, _t in cdr[: 1 + 6 * tables + 16]:
-        w.add_topic(topic, typ)
-    for topic, _typ, d, t in cdr:
-        w.write(topic, d, t)
-    w.close()
-    t_thread = time.perf_counter() - t0
+
+    def cdr_only(name: str, chunk_thread: bool) -> float:  # seconds for BagWriter given CDR bytes
+        t0 = time.perf_counter()
+        w = BagWriter(tmp / f"{name}_{tables}", chunk_interval_s=None, chunk_thread=chunk_thread)
+        for topic, typ, _d, _t in cdr[: 1 + 6 * tables + 16]:
+            w.add_topic(topic, typ)
+        for topic, _typ, d, t in cdr:
+            w.write(topic, d, t)
+        w.close()
+        return time.perf_counter() - t0
+
+    t_raw = cdr_only("ours_raw", False)
+    t_thread = cdr_only("ours_thread", True)
     store = get_typestore(Stores.ROS2_JAZZY)
     t0 = time.perf_counter()
     rp = tmp / f"rosbags_{tables}"

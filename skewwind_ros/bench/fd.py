@@ -20,11 +20,10 @@ from __future__ import annotations
 import argparse
 import os
 import sys
-import time
 
 import numpy as np
 
-from skewwind_ros.bench._process import whole_process
+from skewwind_ros.bench._process import timed, whole_process
 from skewwind_ros.bench.structure import _saa_factory, _wind_matrices, aim_verdict
 from skewwind_ros.structure import buffeting_response_fd, load_bridge, modal_aero_matrices, modal_model
 from skewwind_ros.structure.grid import POINTS_PER_PEAK, response_grid
@@ -40,17 +39,6 @@ def _case():
     A_b, _, K_el, C_el = _wind_matrices(modal)
     Kae, Cae = modal_aero_matrices(modal, K_el, C_el)
     return modal, A_b, _saa_factory(modal.bridge), Kae, Cae
-
-
-def _timed(fn, repeat: int):
-    """(result, median wall [s], median CPU [s]) of ``repeat`` calls."""
-    ws, cs = [], []
-    for _ in range(repeat):
-        c0, t0 = time.process_time(), time.perf_counter()
-        out = fn()
-        ws.append(time.perf_counter() - t0)
-        cs.append(time.process_time() - c0)
-    return out, float(np.median(ws)), float(np.median(cs))
 
 
 def process_run() -> int:
@@ -85,7 +73,7 @@ def main(argv: list[str] | None = None) -> int:
         return buffeting_response_fd(modal, A_b, S, freqs, K_ae=Kae, C_ae=Cae, keep_spectra=False)
 
     g_ref = response_grid(modal, Kae, Cae, points_per_peak=8 * POINTS_PER_PEAK)
-    ref, _, c_ref = _timed(lambda: fd(g_ref), 1)
+    ref, _, c_ref = timed(lambda: fd(g_ref), 1)
     sd_ref, sa_ref = ref.std_nodes, ref.std_nodes_acc
     sig = ref.convergence.significant
     y_ref = sd_ref[:, 1].max()
@@ -99,7 +87,7 @@ def main(argv: list[str] | None = None) -> int:
         return abs(r.std_nodes[:, 1].max() / y_ref - 1), ed, ea
 
     g = response_grid(modal, Kae, Cae)
-    res, t_def, c_def = _timed(lambda: fd(None), 3 if args.quick else 5)
+    res, t_def, c_def = timed(lambda: fd(None), 3 if args.quick else 5)
     ey, ed, ea = errs(res)
     cv = res.convergence
     print(f"  default grid ({len(g)} points, {POINTS_PER_PEAK:g} per peak): sigma_y max "
@@ -112,7 +100,7 @@ def main(argv: list[str] | None = None) -> int:
     print(f"    {'n':>5} {'sigma_y [m]':>11} {'err sigma_y':>11} {'err all std':>11} {'err all acc':>11} "
           f"{'CPU [s]':>8}  vs default grid: error x, CPU x")
     for n in ((32, 128, 512) if args.quick else (32, 128, 512, 2048)):
-        r, _, c = _timed(lambda n=n: fd(np.linspace(0.001, 0.5, n)), 1)
+        r, _, c = timed(lambda n=n: fd(np.linspace(0.001, 0.5, n)), 1)
         ly, ld, la = errs(r)
         print(f"    {n:5d} {r.std_nodes[:, 1].max():11.4f} {100 * ly:10.2f}% {100 * ld:10.1f}% "
               f"{100 * la:10.1f}% {c:8.3f}  x{ly / max(ey, 1e-12):.0f}, x{c / c_def:.2f}")

@@ -36,6 +36,7 @@ import numpy as np
 
 from skewwind_ros import theory
 from skewwind_ros.bench import iabse
+from skewwind_ros.bench._process import timed
 from skewwind_ros.bench.structure import aim_verdict
 from skewwind_ros.flutter import FlatPlateDerivatives
 from skewwind_ros.flutter import bridge as bridge_mod
@@ -59,14 +60,8 @@ SWEEP_AIM_S = 1.0
 
 def _median(fn, repeat):
     """Median wall time [s] of ``repeat`` calls (the median CPU time of the process goes to CPU['last'])."""
-    ts, cs, out = [], [], None
-    for _ in range(repeat):
-        c0, t0 = time.process_time(), time.perf_counter()
-        out = fn()
-        ts.append(time.perf_counter() - t0)
-        cs.append(time.process_time() - c0)
-    CPU["last"] = float(np.median(cs))
-    return float(np.median(ts)), out
+    out, wall, CPU["last"] = timed(fn, repeat)
+    return wall, out
 
 
 # ---------------------------------------------------------------------------------------------------------

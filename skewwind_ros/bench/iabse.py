@@ -49,6 +49,7 @@ import time
 import numpy as np
 
 from skewwind_ros import theory
+from skewwind_ros.bench._process import timed
 from skewwind_ros.bench.structure import aim_verdict
 from skewwind_ros.flutter.bridge import DerivativeSE, ModalAero, ModalData, critical_speed_bridge
 from skewwind_ros.flutter.derivatives import TabulatedDerivatives
@@ -283,17 +284,6 @@ WAWI_RMS_S = 2.65
 FLUTTER_AIM_S = 0.03
 
 
-def _timed(fn, rep: int):
-    """(last result, median wall [s], median CPU [s]) of ``rep`` calls."""
-    ws, cs, out = [], [], None
-    for _ in range(rep):
-        c0, t0 = time.process_time(), time.perf_counter()
-        out = fn()
-        ws.append(time.perf_counter() - t0)
-        cs.append(time.process_time() - c0)
-    return out, float(np.median(ws)), float(np.median(cs))
-
-
 def main(argv: list[str] | None = None) -> int:
     """``skewwind bench iabse``: the rebuilt case against the benchmark's reference values (accuracy row),
     and the buffeting RMS on the converged grid against the reference code's 3000-frequency grid (speed row).
@@ -328,8 +318,8 @@ def main(argv: list[str] | None = None) -> int:
           "own 3000-frequency run; wawi's buffeting path is not driven here, it needs wawi's element model: "
           "issue 16 measured wawi 2.65 s on this case)")
     for U in speeds:
-        _, w3, c3 = _timed(lambda U=U: rms_response(c, float(U)), max(1, rep // 2))
-        r, wg, cg = _timed(lambda U=U: rms_response(c, float(U), "converged"), rep)
+        _, w3, c3 = timed(lambda U=U: rms_response(c, float(U)), max(1, rep // 2))
+        r, wg, cg = timed(lambda U=U: rms_response(c, float(U), "converged"), rep)
         d = max(abs(r[k][j] / ref[U][k][j] - 1) for k in ("mid", "quarter") for j in range(3))
         n = r["result"].freqs_hz.size
         print(f"  U = {U:2d} m/s: 3000 freqs {1e3 * c3:6.0f} ms CPU ({1e3 * w3:6.0f} wall); converged {n:3d} "
@@ -344,7 +334,7 @@ def main(argv: list[str] | None = None) -> int:
     t0 = time.perf_counter()
     f = critical_speed_bridge(md, se, U_max=150.0)
     t_first = time.perf_counter() - t0
-    _, wf, cf = _timed(lambda: critical_speed_bridge(md, se, U_max=150.0), max(rep, 7))
+    _, wf, cf = timed(lambda: critical_speed_bridge(md, se, U_max=150.0), max(rep, 7))
     print(f"  U_cr = {f.U_cr:.2f} m/s (benchmark {c.case['expected']['flutter']['U_cr_m_s']}), first call "
           f"{1e3 * t_first:.0f} ms wall (with the 18-derivative modal basis), then median {1e3 * cf:.1f} ms "
           f"CPU ({1e3 * wf:.1f} wall); {aim_verdict(cf, FLUTTER_AIM_S, 'ms CPU', 1e3)}")
