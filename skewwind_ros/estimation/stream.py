@@ -4,7 +4,11 @@ Per sample ``y (m,)`` (the model's channels, NaN = missing):
 
 * the record's slow mean is removed from every channel (exponential mean, time constant ``mean_tau_s``:
   gravity or an offset in an accelerometer, the static displacement in a GNSS receiver; the dynamic
-  response starts at the first mode, far above ``1 / (2 pi mean_tau_s)``);
+  response starts at the first mode, far above ``1 / (2 pi mean_tau_s)``); until a channel has
+  ``mean_tau_s`` of samples its mean is the plain average of them (weight ``max(dt / tau, 1 / n)``): an
+  exponential mean started at the first sample took that sample's dynamic response (0.2 m/s^2, 3 m on
+  the default bridge) for an offset for ``mean_tau_s``, a constant acceleration the model cannot make,
+  and the state ran beyond its bound (resets every few seconds);
 * a channel missing for one sample enters with a zero innovation (the prediction stands in); a channel
   missing (NaN, or beyond the plausibility gate) for ``dead_after`` samples in a row is **dead**: the filter
   switches to the steady-state gain of the live channels (one Riccati solution per set of live channels,
@@ -17,7 +21,14 @@ Per sample ``y (m,)`` (the model's channels, NaN = missing):
   (``nis_tolerance``) means the model and the data disagree (a wrong model, a sensor with a wrong sign or
   axis); it clears by itself when the window is back inside;
 * a state that is not finite or leaves ``bound_k`` standard deviations of the model's stationary
-  distribution (a filter that would go unstable) is reset to zero and reported: no estimate then.
+  distribution (a filter that would go unstable) is reset and reported: no estimate then;
+* a cold state (the first sample, and the sample after a reset) starts from the one-step update of the
+  stationary prior, ``x = P0 H^T (H P0 H^T + R)^-1 y`` over the live channels present (``P0`` the model's
+  stationary covariance; zero if it has none, e.g. random-walk loads), not from zero: the steady-state gain
+  is made for an error of the size of the steady-state covariance, and its error dynamics
+  ``(I - K H) Phi`` are far from normal on the default bridge at 20 Hz (the closely spaced pontoon modes):
+  an initial error of the stationary size (``x = 0``) grows about 100-fold in the first 2.5 s before it
+  decays, and a reset to zero restarted that transient, a cascade of resets (docs/estimation.md).
 """
 
 from __future__ import annotations
@@ -89,9 +100,11 @@ class StreamingEstimator:
         self.set_model(model, kf)
         self.x = np.zeros(model.n)
         self.mean = np.full(m, np.nan)
+        self.n_mean = np.zeros(m)
         self.miss_run = np.zeros(m, int)
         self.good_run = np.full(m, self.dead_after, int)
         self.dead = np.zeros(m, bool)
+        self._cold = True
         self._nis: deque = deque()
         self._nis_sum = 0.0
         self._dof = 0
@@ -103,8 +116,10 @@ class StreamingEstimator:
         self.kf = SteadyStateFilter(model) if kf is None else kf
         self._interim: dict[bytes, object] = {}
         try:
-            self.bound = self.bound_k * np.sqrt(np.diag(model.prior_covariance()))
+            self._P0 = model.prior_covariance()
+            self.bound = self.bound_k * np.sqrt(np.diag(self._P0))
         except ValueError:
+            self._P0 = None
             self.bound = np.full(model.n, np.inf)
 
     def add_gain(self, live: np.ndarray, gain, model: EstimatorModel) -> bool:
@@ -140,11 +155,13 @@ class StreamingEstimator:
         bad = self._channels(y)
         y[bad] = np.nan
         if self.mean_tau_s > 0:
-            first = np.isnan(self.mean) & ~bad
-            self.mean[first] = y[first]
-            w = min(1.0, (dt or self.model.dt) / self.mean_tau_s)
-            upd = ~bad & ~first
-            self.mean[upd] += w * (y[upd] - self.mean[upd])
+            good = ~bad
+            self.n_mean[good] += 1
+            self.mean[good & np.isnan(self.mean)] = 0.0
+            # the average of the samples so far until it spans mean_tau_s, then exponential (module docstring)
+            w_exp = min(1.0, (dt or self.model.dt) / self.mean_tau_s)
+            w = np.maximum(w_exp, 1.0 / np.maximum(self.n_mean, 1))
+            self.mean[good] += w[good] * (y[good] - self.mean[good])
             y = y - np.nan_to_num(self.mean)
         live = ~self.dead
         g = self._gain(live)
@@ -152,7 +169,8 @@ class StreamingEstimator:
         yl = y[live]
         e = yl - g.HPhi @ self.x
         e[~np.isfinite(e)] = 0.0  # a missing sample: the prediction stands in
-        x = x_p + g.K @ e
+        x = self._warm_start(y, live) if self._cold else x_p + g.K @ e
+        self._cold = False
         names = [c.name for c in self.model.channels]
         st = StepStatus(ok=True, dead=[n for n, d in zip(names, self.dead) if d],
                         missing=[n for n, b, d in zip(names, bad, self.dead) if b and not d])
@@ -162,11 +180,23 @@ class StreamingEstimator:
         if not (np.all(np.isfinite(x)) and np.all(np.abs(x) <= self.bound)):
             worst = int(np.nanargmax(np.abs(x) / self.bound)) if np.all(np.isfinite(x)) else -1
             self.x = np.zeros_like(x)
+            self._cold = True
             st.ok, st.reset = False, ("non-finite state" if worst < 0 else
                                       f"state {worst} beyond {self.bound_k:g} stationary standard deviations")
             return None, st
         self.x = x
         return x, st
+
+    def _warm_start(self, y: np.ndarray, live: np.ndarray) -> np.ndarray:
+        """The state of a cold start: the stationary prior (mean 0, covariance ``P0``) updated with the live
+        channels present in ``y`` (module docstring); zero without a stationary covariance."""
+        idx = np.flatnonzero(live & np.isfinite(y))
+        if self._P0 is None or idx.size == 0:
+            return np.zeros(self.model.n)
+        H = self.model.H[idx]
+        PHt = self._P0 @ H.T
+        S = H @ PHt + np.diag(self.model.R[idx])
+        return PHt @ np.linalg.solve(S, y[idx])
 
     def _push_nis(self, nis: float, dof: int) -> None:
         self._nis.append((nis, dof))
