@@ -64,14 +64,13 @@ def _decode(type_name: str, payload: bytes):
 
 
 def _run_ros(cfg: DashboardConfig, state: DashboardState, server: DashboardServer,
-             ros_args: list[str]) -> int:
+             ros_args: list[str], stop: threading.Event) -> int:
     # lazy: the dashboard runs without ROS (zenoh modes): rclpy only on its ROS path
     import rclpy
     from rclpy.node import Node
 
     # lazy: loads rclpy; the dashboard runs without ROS
     from skewwind_ros.dashboard.ros_io import ContractSubscriber, drain_spin
-    from skewwind_ros.nodes.runtime import StopFlag, install_signal_handlers
 
     class DashboardNode(Node):
         def __init__(self):
@@ -91,27 +90,25 @@ def _run_ros(cfg: DashboardConfig, state: DashboardState, server: DashboardServe
 
             self.contract = ContractSubscriber(self, handle, poll_s=cfg.topic_poll_s, timer=False)
 
+    if stop.is_set():  # Ctrl-C while rclpy was loading
+        return 0
     apply_loopback_profile()
     rclpy.init(args=["dashboard", *ros_args], signal_handler_options=rclpy.signals.SignalHandlerOptions.NO)
-    stop = StopFlag()
-    install_signal_handlers(stop)
-    node = DashboardNode()
     try:
-        # one wait serves every message that arrived meanwhile (no batching pause: latency matters here)
-        drain_spin(node, node.contract, lambda: bool(stop), [], batch_s=0.0)
-    except KeyboardInterrupt:
-        pass
+        node = DashboardNode()
+        try:
+            # one wait serves every message that arrived meanwhile (no batching pause: latency matters here)
+            drain_spin(node, node.contract, stop.is_set, [], batch_s=0.0)
+        finally:
+            node.contract.close()
+            node.destroy_node()
     finally:
-        node.contract.close()
-        node.destroy_node()
         rclpy.try_shutdown()
-    return stop.code
+    return 0
 
 
-def _run_zenoh(cfg: DashboardConfig, state: DashboardState, server: DashboardServer) -> int:
-    stop = threading.Event()
-    signal.signal(signal.SIGINT, lambda *_: stop.set())
-    signal.signal(signal.SIGTERM, lambda *_: stop.set())
+def _run_zenoh(cfg: DashboardConfig, state: DashboardState, server: DashboardServer,
+               stop: threading.Event) -> int:
     session = open_session(cfg.zenoh)
     try:
         if cfg.zenoh_mode == "state":  # no ROS here: serve the bridge's own snapshots
@@ -153,12 +150,17 @@ def main(argv: list[str] | None = None) -> int:
     except OSError as exc:
         print(f"dashboard: cannot bind {cfg.host}:{cfg.port}: {exc}", file=sys.stderr)
         return 2
+    # SIGINT/SIGTERM set ``stop`` from here on, before the page is announced: a Ctrl-C while the source
+    # still starts (rclpy or zenoh loading) ends the same clean way as one while it serves
+    stop = threading.Event()
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(sig, lambda *_: stop.set())
     server.start()
     print(f"dashboard: serving {server.url} (source: {cfg.source})", flush=True)
     try:
         if cfg.source == "zenoh":
-            return _run_zenoh(cfg, state, server)
-        return _run_ros(cfg, state, server, ros_args)
+            return _run_zenoh(cfg, state, server, stop)
+        return _run_ros(cfg, state, server, ros_args, stop)
     finally:
         server.stop()
 
