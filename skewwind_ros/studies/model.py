@@ -49,6 +49,7 @@ from skewwind_ros.flutter.bridge import (
 from skewwind_ros.structure import buffeting_response_fd, load_bridge, modal_aero_matrices, modal_model
 from skewwind_ros.structure.aeroelastic import wind_element_matrices
 from skewwind_ros.structure.grid import response_grid
+from skewwind_ros.structure.separation import SeparationSpectra, pays
 from skewwind_ros.structure.uncertainty import std_uncertainty
 from skewwind_ros.studies.store import code_version
 from skewwind_ros.twin.config import twin_config_from_dict
@@ -89,14 +90,41 @@ def unit_bases(bridge: str, n_modes: int, approach: str, direction_deg: float):
     return wm.A_b, K, C
 
 
-def _spectra(bridge: str, n_modes: int, U: float, I_u: float, turb: dict):
-    """S_aa(f) callable (n_f, 3, n_el, n_el) [(m/s)^2/Hz] (module docstring)."""
+@lru_cache(maxsize=4)
+def _classes(bridge: str, n_modes: int) -> np.ndarray | None:
+    """The separation class of each element pair (n_el, n_el), or None when the girder's pairs do not form
+    a valid :class:`SeparationSpectra` class table (then the dense path)."""
+    du, inv = _separations(bridge, n_modes)
+    n = _modal(bridge, n_modes).bridge.n_el
+    classes = inv.reshape(n, n)
+    try:
+        SeparationSpectra(classes, lambda f: np.zeros((np.size(f), 3, du.size)), int(du.size))
+    except ValueError:
+        return None
+    return classes
+
+
+def _spectra(bridge: str, n_modes: int, U: float, I_u: float, turb: dict, n_f: int | None = None):
+    """S_aa (module docstring) [(m/s)^2/Hz]: a :class:`SeparationSpectra` on the girder's distinct separations
+    when the girder qualifies and that path pays for ``n_f`` frequencies (``structure.separation.pays``; then
+    buffeting_response_fd takes eq. 139 as an exact sum over the classes), else the dense callable (n_f, 3,
+    n_el, n_el). Both give the same class values, element by element."""
     br = _modal(bridge, n_modes).bridge
     du, inv = _separations(bridge, n_modes)
     r_v, r_w = turb["ratio_vw"]
     sig = I_u * U * np.array([[1.0, r_v, r_w]])
     L = np.asarray(turb["length_scale_m"], dtype=float)
     C = np.asarray(turb["coherence_decay"], dtype=float)
+
+    def values(f):  # (n_f, 3, n_classes): the same operations, in the same order, as the dense blocks
+        Sa = auto_spectrum(f, np.array([U]), sig, L, "kaimal")[:, 0, :]  # (n_f, 3): uniform wind
+        return np.exp(-(C[None, :, None] / U) * f[:, None, None] * du[None, None]) * Sa[:, :, None]
+
+    classes = None if n_f is None else _classes(bridge, n_modes)
+    if classes is not None:
+        sep = SeparationSpectra(classes, values, int(du.size))
+        if pays(sep, int(_modal(bridge, n_modes).n_modes), 3, n_f):
+            return sep
 
     def S(f):
         Sa = auto_spectrum(f, np.array([U]), sig, L, "kaimal")[:, 0, :]  # (n_f, 3): uniform wind
@@ -118,7 +146,8 @@ def compute_case(payload: dict, case) -> dict:
     U = float(case.U_mps)
     Kae, Cae = U * U * K1, U * C1
     grid = response_grid(mm, Kae, Cae, points_per_peak=float(st["points_per_peak"]))
-    res = buffeting_response_fd(mm, U * A1, _spectra(case.bridge, nm, U, float(case.I_u), turb), grid,
+    S_aa = _spectra(case.bridge, nm, U, float(case.I_u), turb, n_f=len(grid))
+    res = buffeting_response_fd(mm, U * A1, S_aa, grid,
                                 K_ae=Kae, C_ae=Cae, duration_s=float(st["duration_s"]), keep_spectra=False)
     out = {"n_freqs": np.int64(len(grid)), "std_nodes": res.std_nodes, "std_nodes_acc": res.std_nodes_acc,
            "nu_nodes": res.nu_nodes, "peak_factor": res.peak_factor, "extreme_nodes": res.extreme_nodes,

@@ -13,7 +13,8 @@ import pytest
 from scipy import optimize, special
 
 from skewwind_ros.configkit import ConfigError
-from skewwind_ros.studies import Store, StoreMismatchError, run_study, study_from_mapping, study_report
+from skewwind_ros.structure import SeparationSpectra
+from skewwind_ros.studies import Store, StoreMismatchError, model, run_study, study_from_mapping, study_report
 from skewwind_ros.studies.longterm import (
     YEAR_S,
     Climate,
@@ -102,6 +103,32 @@ def test_serial_run_resume_refusal_and_failure(tmp_path):
     other = study_from_mapping(small(study={"seed": 9}))
     with pytest.raises(StoreMismatchError, match="store of another study"):
         Store.open(tmp_path / "s", other)
+
+
+def test_separation_path_equals_the_dense_blocks(tmp_path, monkeypatch):
+    """The FD cases take eq. 139 as a sum over the girder's separation classes (SeparationSpectra); the
+    stored results equal those of the dense n_el x n_el blocks to 1e-12 relative (the grid's error
+    estimates, a difference of two near-equal integrals, to 1e-14 absolute; nodal arrays to 1e-12 of their
+    largest entry where an entry is ~0)."""
+    spec = study_from_mapping(small(grid={"approach": ["3d", "2d"]}, climate=None))
+    pl, case = spec.payload(), spec.cases[0]
+    S = model._spectra(case.bridge, 2, case.U_mps, case.I_u, pl["turbulence"], n_f=200)
+    assert isinstance(S, SeparationSpectra) and S.n_classes < S.n_el ** 2 / 4
+    f = np.linspace(0.01, 0.5, 7)
+    dense = model._spectra(case.bridge, 2, case.U_mps, case.I_u, pl["turbulence"])
+    assert not isinstance(dense, SeparationSpectra)
+    assert np.array_equal(S(f), dense(f))  # the same blocks, element by element
+    sep_store = Store.open(tmp_path / "sep", spec)
+    assert run_study(spec, sep_store, serial=True).done == len(spec.cases)
+    monkeypatch.setattr(model, "_classes", lambda *a: None)  # the girder does not qualify: dense blocks
+    dense_store = Store.open(tmp_path / "dense", spec)
+    assert run_study(spec, dense_store, serial=True).done == len(spec.cases)
+    a, b = _arrays(sep_store), _arrays(dense_store)
+    assert a.keys() == b.keys() == {c.key for c in spec.cases}
+    for k in a:
+        for name, x in b[k].items():
+            atol = 1e-14 if "err" in name else 1e-12 * np.abs(x).max() if np.ndim(x) else 0.0
+            np.testing.assert_allclose(a[k][name], x, rtol=1e-12, atol=atol, err_msg=f"{k} {name}")
 
 
 def test_report_has_longterm_and_ratio(tmp_path):
