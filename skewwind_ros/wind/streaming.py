@@ -131,8 +131,9 @@ class WindStream:
         return self.sim.n_points
 
     def _segment(self) -> np.ndarray:
-        coef, _ = self.sim.coefficients(self.seg_len, self._rng)
-        return np.fft.irfft(coef, n=self.seg_len, axis=0)
+        # = irfft(sim.coefficients(seg_len, rng), axis=0), bit for bit: the same draws, the inverse FFT of
+        # each point over contiguous memory (FieldSimulator.simulate)
+        return self.sim.simulate(self.seg_len, self._rng).uvw
 
     def _hop(self) -> np.ndarray:
         x = self._segment()  # (B + V, n_p, 3)
@@ -142,7 +143,8 @@ class WindStream:
         self._tail = self._fall * x[self.B:]
         start = self._hop_index * self.B
         self._hop_index += 1
-        return out + self._low.evaluate(start, self.B)
+        out += self._low.evaluate(start, self.B)
+        return out
 
     def next_block(self, n_samples: int) -> np.ndarray:
         """The next ``n_samples`` samples, shape (n_samples, n_p, 3), u, v, w in Gw [m/s]."""
@@ -229,19 +231,32 @@ class LowBand:
             del self._amp[old]
         return self._amp[m]
 
-    def evaluate(self, start: int, n: int) -> np.ndarray:
-        """Low-band field at samples start .. start + n - 1, shape (n, m, 3)."""
-        out = np.zeros((n, self.m, 3))
-        if not self.K:
-            return out
-        t = np.arange(start, start + n)
-        for m in range(t[0] // self.BL, t[-1] // self.BL + 2):
-            tau = t - (m - 1) * self.BL  # local sample index in segment m
-            sel = (tau >= 0) & (tau < 2 * self.BL)
-            if not sel.any():
+    def evaluate(self, start: int, n: int, rows: int = 512) -> np.ndarray:
+        """Low-band field at samples start .. start + n - 1, shape (n, m, 3).
+
+        Each segment overlapping the samples adds ``w[tau] Re(exp(2 pi i tau f / fs) @ A)`` over a contiguous
+        slice, in chunks of ``rows`` samples into one reused complex buffer (no (n, 3 m) complex temporary, no
+        boolean-mask copies). The values are those of one ``(n, K) @ (K, 3 m)`` complex product per segment
+        and do not depend on ``rows`` or on the split of samples into calls (up to BLAS edge-kernel rounding).
+        """
+        out = np.zeros((n, self.m * 3))
+        if not self.K or n <= 0:
+            return out.reshape(n, self.m, 3)
+        stop = start + n
+        for m in range(start // self.BL, (stop - 1) // self.BL + 2):
+            lo, hi = max(start, (m - 1) * self.BL), min(stop, (m + 1) * self.BL)  # samples in segment m
+            if hi <= lo:
                 continue
-            w = np.sin(np.pi * (tau[sel] + 0.5) / (2 * self.BL))
-            E = np.exp(2j * np.pi * np.outer(tau[sel] / self.fs, self.f))  # (n_sel, K)
             A = self._segment_amplitudes(m).reshape(self.K, -1)
-            out[sel] += (w[:, None] * (E @ A).real).reshape(-1, self.m, 3)
-        return out
+            buf = np.empty((min(rows, hi - lo), A.shape[1]), dtype=complex)
+            for a in range(lo, hi, rows):
+                b = min(a + rows, hi)
+                tau = np.arange(a, b) - (m - 1) * self.BL  # local sample index in segment m
+                w = np.sin(np.pi * (tau + 0.5) / (2 * self.BL))
+                E = np.exp(2j * np.pi * np.outer(tau / self.fs, self.f))  # (b - a, K)
+                p = buf[: b - a]
+                np.matmul(E, A, out=p)
+                re = p.real
+                re *= w[:, None]
+                out[a - start: b - start] += re
+        return out.reshape(n, self.m, 3)

@@ -9,7 +9,7 @@ import pytest
 from skewwind_ros.wind.analysis import welch_spectra
 from skewwind_ros.wind.config import Storm
 from skewwind_ros.wind.simulate import FieldSimulator
-from skewwind_ros.wind.streaming import WindStream, sine_window, taper
+from skewwind_ros.wind.streaming import LowBand, WindStream, sine_window, taper
 
 STORM = Storm(U=30.0, I=(0.14, 0.12, 0.08), L=(160.0, 40.0, 13.5), sample_rate=10.0, seed=11)
 # 16 points 20 km apart: independent realisations of the same process (ensemble for the statistics)
@@ -112,3 +112,33 @@ def test_block_size_invariance_and_seed():
         a.next_block(-1)
     with pytest.raises(ValueError, match="hop_s"):
         WindStream(PTS[:3], STORM, hop_s=0.0)
+
+
+def test_low_band_is_the_windowed_cosine_sum_whatever_the_chunks():
+    """LowBand.evaluate against a direct sum over segments and harmonics written here (module doc):
+    y[t] = sum_m sin(pi (tau + 1/2) / (2 B_L)) sum_k Re(A_mk exp(2 pi i f_k tau / fs)), tau = t - (m - 1) B_L;
+    the values do not depend on the row chunk or the split of samples into calls (bit-identical with this
+    machine's OpenBLAS; checked to 1e-14 so another BLAS's edge kernels cannot fail it)."""
+    sim = FieldSimulator(PTS[:3], STORM)
+    make = lambda: LowBand(sim, 200, 100.0, np.random.default_rng(5))  # noqa: E731  B_L = 1000 samples
+    ref_lb = make()
+    assert ref_lb.K == 4
+    amps = [ref_lb._segment_amplitudes(m).copy() for m in range(5)]
+    t = np.arange(3500)
+    want = np.zeros((t.size, 3, 3))
+    for m, A in enumerate(amps):
+        tau = t - (m - 1) * ref_lb.BL
+        inside = (tau >= 0) & (tau < 2 * ref_lb.BL)
+        w = np.where(inside, np.sin(np.pi * (tau + 0.5) / (2 * ref_lb.BL)), 0.0)
+        for k, f in enumerate(ref_lb.f):
+            ph = 2 * np.pi * f * tau / sim.fs
+            c, si = np.cos(ph)[:, None, None], np.sin(ph)[:, None, None]
+            want += w[:, None, None] * (A[k].real * c - A[k].imag * si)
+    got = make().evaluate(0, t.size)
+    np.testing.assert_allclose(got, want, rtol=0, atol=1e-12 * np.abs(want).max())
+    small = make().evaluate(0, t.size, rows=7)
+    lb = make()
+    cuts = [(0, 0), (0, 999), (999, 1001), (1001, 3500)]  # an empty call, across segment edges
+    split = np.concatenate([lb.evaluate(a, b - a, rows=33) for a, b in cuts])
+    for other in (small, split):
+        np.testing.assert_allclose(other, got, rtol=0, atol=1e-14 * np.abs(got).max())
