@@ -5,24 +5,15 @@ added (ROS-free; the node solves it in a solver process)."""
 
 from __future__ import annotations
 
+from estimation_draw import small_streaming_model
 import numpy as np
 
-from skewwind_ros.estimation import EstimatorModel, flat_load_model, make_sensor, steady_state_gain
+from skewwind_ros.estimation import steady_state_gain
 from skewwind_ros.estimation.stream import StreamingEstimator
-from skewwind_ros.structure import load_bridge, modal_model
-
-
-def _model():
-    modal = modal_model(load_bridge("section_3dof"))
-    br = modal.bridge
-    sens = [make_sensor(br, "a0", "accelerometer", 0.3 * br.length, (0.0, 3.0, 0.0)),
-            make_sensor(br, "g0", "gnss", 0.7 * br.length)]
-    return EstimatorModel(modal, 0.05, flat_load_model(modal, 1e4), sens,
-                          {"accelerometer": 0.01, "gnss": 0.002})
 
 
 def test_a_dead_channel_asks_for_its_gain_once_and_steps_on_without_solving_it():
-    model = _model()
+    model = small_streaming_model()
     asked = []
     est = StreamingEstimator(model, dead_after=3, nis_window=20, mean_tau_s=0.0, request_gain=asked.append)
     solved = []
@@ -45,11 +36,12 @@ def test_a_dead_channel_asks_for_its_gain_once_and_steps_on_without_solving_it()
     assert est._gain(live) is exact  # the solved one from now on
     x, _st = est.step(rng.normal(size=m) * 0.01)
     assert x is not None and len(asked) == 1 and solved == []
-    assert not est.add_gain(live, exact, _model())  # a gain for a model no longer in use is ignored
+    # a gain for a model no longer in use is ignored
+    assert not est.add_gain(live, exact, small_streaming_model())
 
 
 def test_without_request_gain_the_step_solves_it_as_before():
-    model = _model()
+    model = small_streaming_model()
     est = StreamingEstimator(model, dead_after=3, nis_window=20, mean_tau_s=0.0)
     y = np.full(len(model.channels), 0.001)
     y[0] = np.nan

@@ -5,21 +5,11 @@ the old start reset the state for 15 % of the samples of a twin-made bag)."""
 
 from __future__ import annotations
 
+from estimation_draw import small_streaming_model
 import numpy as np
 import scipy.linalg as sla
 
-from skewwind_ros.estimation import EstimatorModel, flat_load_model, make_sensor
 from skewwind_ros.estimation.stream import StreamingEstimator
-from skewwind_ros.structure import load_bridge, modal_model
-
-
-def _model():
-    modal = modal_model(load_bridge("section_3dof"))
-    br = modal.bridge
-    sens = [make_sensor(br, "a0", "accelerometer", 0.3 * br.length, (0.0, 3.0, 0.0)),
-            make_sensor(br, "g0", "gnss", 0.7 * br.length)]
-    return EstimatorModel(modal, 0.05, flat_load_model(modal, 1e4), sens,
-                          {"accelerometer": 0.01, "gnss": 0.002})
 
 
 def _prior_update(model, y):
@@ -31,7 +21,7 @@ def _prior_update(model, y):
 
 
 def test_the_running_mean_is_the_plain_average_until_it_spans_mean_tau_s():
-    model = _model()
+    model = small_streaming_model()
     est = StreamingEstimator(model, mean_tau_s=600.0)
     rng = np.random.default_rng(1)
     m = len(model.channels)
@@ -50,7 +40,7 @@ def test_the_running_mean_is_the_plain_average_until_it_spans_mean_tau_s():
 
 
 def test_a_cold_state_starts_from_the_prior_updated_with_the_sample():
-    model = _model()
+    model = small_streaming_model()
     m = len(model.channels)
     sd = np.sqrt(np.maximum(np.diag(model.H @ model.prior_covariance() @ model.H.T), 0.0)) + 1e-3
     y = np.random.default_rng(2).normal(size=m) * sd
@@ -69,7 +59,7 @@ def test_a_cold_state_starts_from_the_prior_updated_with_the_sample():
 
 
 def test_a_cold_start_uses_the_channels_present_and_zero_without_a_stationary_covariance():
-    model = _model()
+    model = small_streaming_model()
     m = len(model.channels)
     y = np.full(m, 0.01)
     y[1] = np.nan
