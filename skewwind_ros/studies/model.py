@@ -116,7 +116,7 @@ def _spectra(bridge: str, n_modes: int, U: float, I_u: float, turb: dict, n_f: i
     L = np.asarray(turb["length_scale_m"], dtype=float)
     C = np.asarray(turb["coherence_decay"], dtype=float)
 
-    def values(f):  # (n_f, 3, n_classes): the same operations, in the same order, as the dense blocks
+    def values(f):  # (n_f, 3, n_classes): the spectrum of each separation class
         Sa = auto_spectrum(f, np.array([U]), sig, L, "kaimal")[:, 0, :]  # (n_f, 3): uniform wind
         return np.exp(-(C[None, :, None] / U) * f[:, None, None] * du[None, None]) * Sa[:, :, None]
 
@@ -126,12 +126,11 @@ def _spectra(bridge: str, n_modes: int, U: float, I_u: float, turb: dict, n_f: i
         if pays(sep, int(_modal(bridge, n_modes).n_modes), 3, n_f):
             return sep
 
-    def S(f):
-        Sa = auto_spectrum(f, np.array([U]), sig, L, "kaimal")[:, 0, :]  # (n_f, 3): uniform wind
+    def S(f):  # the dense blocks: the class values gathered to every element pair
+        v = values(f)
         out = np.empty((f.size, 3, br.n_el, br.n_el))
         for c in range(3):
-            coh = np.exp(-(C[c] / U) * f[:, None] * du[None]) * Sa[:, c, None]
-            np.take(coh, inv, axis=1, out=out[:, c].reshape(f.size, -1))
+            np.take(v[:, c], inv, axis=1, out=out[:, c].reshape(f.size, -1))
         return out
 
     return S
