@@ -35,7 +35,7 @@ import numpy as np
 from skewwind_ros.structure import separation
 from skewwind_ros.structure.aeroelastic import modal_buffeting_matrix
 from skewwind_ros.structure.grid import FrequencyGrid, as_grid, modal_terms_at, response_grid
-from skewwind_ros.structure.separation import SeparationSpectra
+from skewwind_ros.structure.separation import ModalBasis, SeparationSpectra
 from skewwind_ros.theory.frames import block6
 
 EULER_GAMMA = 0.5772156649015329
@@ -164,7 +164,8 @@ class Convergence:
 def buffeting_response_fd(modal, A_b_el, S_aa: np.ndarray | Callable, freqs_hz=None, *, T_GsGw=None,
                           K_ae=None, C_ae=None, duration_s: float = 600.0, mean_nodes=None, sensors=None,
                           include_hydro: bool = True, keep_spectra: bool = True, node_spectra: bool = False,
-                          chunk: int = 32, S_layout: str = "auto") -> FDResult:
+                          chunk: int = 32, S_layout: str = "auto",
+                          basis: ModalBasis | None = None) -> FDResult:
     """Buffeting response spectra and statistics (eqs. 136-141).
 
     Parameters
@@ -203,6 +204,11 @@ def buffeting_response_fd(modal, A_b_el, S_aa: np.ndarray | Callable, freqs_hz=N
         Frequencies per chunk.
     S_layout : 'auto' | 'fc' | 'cf'
         Block layout of S_aa, frequency-first or component-first ('auto' decides from the shape).
+    basis : :class:`~skewwind_ros.structure.separation.ModalBasis`, optional
+        A prebuilt separation basis (:func:`separation_basis`, then ``.scaled(s)`` for buffeting matrices
+        ``s`` times the reference ones): S_aa must be the SeparationSpectra of its classes and ``A_b_el``
+        constant; it is then always used (no rebuild, no flops test) and checked against this call's modal
+        load matrices (ValueError if it is another's). None: built here when it pays, as before.
 
     Returns
     -------
@@ -216,18 +222,14 @@ def buffeting_response_fd(modal, A_b_el, S_aa: np.ndarray | Callable, freqs_hz=N
     f, A = _checked_inputs(modal, A_b_el, f_in, T_GsGw, duration_s, S_layout)
     n_f = f.size
     freq_dep_W = A.ndim == 4
-    W_const = None if freq_dep_W else modal_buffeting_matrix(modal, A)  # (nm, n_el, 3)
-    Wt_const = None if freq_dep_W else np.ascontiguousarray(np.moveaxis(W_const, -1, 0))  # (3, nm, n_el)
+    W_const, Wt_const, active = (None, None, None) if freq_dep_W else _load_matrices(modal, A)
 
     w_int = trapezoid_weights(f) if w_grid is None else w_grid
     cov = np.zeros((3, nm, nm))
     cov_chk = None if w_check is None else np.zeros((3, nm, nm))
     K0, C0 = np.asarray(modal.K_modal), np.asarray(modal.C_modal)
     K_c, C_c, K_ae, C_ae, coupled, hydro = _folded_terms(modal, K0, C0, K_ae, C_ae, include_hydro)
-    active = None if Wt_const is None else [c for c in range(3) if np.any(Wt_const[c])]
-    if active is not None and len(active) < 3:  # a component that carries no load: no product for it
-        Wt_const = Wt_const[active]
-    sep_M = _separation_basis(S_aa, Wt_const, n_el, nm, n_f)
+    sep_M, sep_scale = _separation_basis(S_aa, Wt_const, active, basis, n_el, nm, n_f)
     S_keep = np.empty((n_f, nm, nm), dtype=complex) if keep_spectra else None
     sens_S = None
     if sensors is not None and len(sensors):
@@ -240,7 +242,7 @@ def buffeting_response_fd(modal, A_b_el, S_aa: np.ndarray | Callable, freqs_hz=N
         fc = f[sl]
         if sep_M is not None:  # eq. 139 as a sum over separation classes (structure/separation.py)
             v = S_aa.class_values(fc)
-            SFF = separation.force_spectra(v if len(active) == 3 else v[:, active], sep_M, nm)
+            SFF = separation.force_spectra(v if len(active) == 3 else v[:, active], sep_M, nm, sep_scale)
         else:
             S, blocks = _chunk_spectra(S_aa, sl, fc, n_el, S_layout)
             W = modal_buffeting_matrix(modal, A[sl]) if freq_dep_W else W_const  # ([nc,] nm, n_el, 3)
@@ -364,15 +366,55 @@ def _checked_inputs(modal, A_b_el, freqs_hz, T_GsGw, duration_s, S_layout) -> tu
     return f, A
 
 
-def _separation_basis(S_aa, Wt_const, n_el: int, nm: int, n_f: int) -> np.ndarray | None:
-    """The separation path's modal basis (structure/separation.py) when S_aa is a SeparationSpectra of the
-    girder, the buffeting matrices are constant and real, and it needs fewer flops than the dense blocks;
-    else None (dense blocks)."""
+def _load_matrices(modal, A: np.ndarray) -> tuple[np.ndarray, np.ndarray, list[int]]:
+    """Constant buffeting matrices ``A`` (n_el, 6, 3) in Gs -> the modal load matrices ``W`` (nm, n_el, 3)
+    (eq. 141 folded into eq. 139), ``Wt`` (n_active, nm, n_el) of the turbulence components that carry load
+    (a component without load gets no product) and those components."""
+    W = modal_buffeting_matrix(modal, A)  # (nm, n_el, 3)
+    Wt = np.ascontiguousarray(np.moveaxis(W, -1, 0))  # (3, nm, n_el)
+    active = [c for c in range(3) if np.any(Wt[c])]
+    if len(active) < 3:
+        Wt = Wt[active]
+    return W, Wt, active
+
+
+def separation_basis(modal, A_b_el, S_aa: SeparationSpectra, *, T_GsGw=None) -> ModalBasis:
+    """The separation path's modal basis (structure/separation.py) of constant real buffeting matrices
+    ``A_b_el`` (n_el, 6, 3) (in Gs, or in Gw with ``T_GsGw``, as :func:`buffeting_response_fd`) and the class
+    table of ``S_aa``, to pass as ``buffeting_response_fd(..., basis=...)`` to every call with the same
+    classes and buffeting matrices ``s A_b_el`` (``.scaled(s)``: ``M(s A_b) = s^2 M(A_b)``, eqs. 139, 141).
+    Its values are those :func:`buffeting_response_fd` builds itself; only ``S_aa``'s classes are used."""
+    if not isinstance(S_aa, SeparationSpectra):
+        raise ValueError(f"separation_basis: S_aa must be a SeparationSpectra, got {type(S_aa).__name__}")
+    n_el = modal.bridge.n_el
+    if S_aa.n_el != n_el:
+        raise ValueError(f"separation_basis: S_aa has {S_aa.n_el} elements, the bridge {n_el}")
+    _, A = _checked_inputs(modal, A_b_el, np.array([0.0, 1.0]), T_GsGw, 1.0, "auto")
+    if A.ndim != 3 or np.iscomplexobj(A):
+        raise ValueError(f"separation_basis: A_b_el must be constant and real (n_el, 6, 3), got {A.shape} "
+                         f"{A.dtype}")
+    _, Wt, active = _load_matrices(modal, A)
+    M = separation.modal_basis(S_aa, Wt)
+    return ModalBasis(M, Wt, tuple(active), S_aa.classes, S_aa.n_classes)
+
+
+def _separation_basis(S_aa, Wt_const, active, basis, n_el: int, nm: int, n_f: int):
+    """``(M, s^2)``: the separation path's modal basis (structure/separation.py) and the factor of its
+    ``S_FF``, or ``(None, 1)`` (dense blocks). Without a prebuilt ``basis``: built here when S_aa is a
+    SeparationSpectra of the girder, the buffeting matrices are constant and real, and it needs fewer flops
+    than the dense blocks. A prebuilt one (``ModalBasis``: ``S_FF = s^2 (v @ M_ref)``, eq. 139) is checked
+    against this call's modal load matrices ``Wt_const`` (None: frequency-dependent)."""
+    if basis is not None:
+        why = "the buffeting matrices are frequency-dependent" if Wt_const is None else basis.fits(
+            S_aa, Wt_const, active)
+        if why is not None:
+            raise ValueError(f"basis: not the separation basis of this call ({why})")
+        return basis.M, basis.scale * basis.scale
     if not isinstance(S_aa, SeparationSpectra) or Wt_const is None or np.iscomplexobj(Wt_const):
-        return None
+        return None, 1.0
     if S_aa.n_el != n_el or not separation.pays(S_aa, nm, Wt_const.shape[0], n_f):
-        return None
-    return separation.modal_basis(S_aa, Wt_const)
+        return None, 1.0
+    return separation.modal_basis(S_aa, Wt_const), 1.0
 
 
 def _chunk_spectra(S_aa, sl: slice, fc: np.ndarray, n_el: int, S_layout: str) -> tuple[np.ndarray, bool]:

@@ -27,7 +27,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.lib.stride_tricks import sliding_window_view
 
-__all__ = ["SeparationSpectra"]
+__all__ = ["ModalBasis", "SeparationSpectra"]
 
 #: the separation path's ``M`` (n_comp K x nm (nm + 1) / 2 doubles) is not built beyond this size [bytes]
 MAX_BASIS_BYTES = 256 * 2**20
@@ -165,9 +165,67 @@ def modal_basis(spectra: SeparationSpectra, Wt: np.ndarray) -> np.ndarray:
     return out.reshape(n_comp * K, -1)
 
 
-def force_spectra(v: np.ndarray, M: np.ndarray, nm: int) -> np.ndarray:
-    """``S_FF`` (n_f, nm, nm) from the class values ``v`` (n_f, n_comp, K) and :func:`modal_basis` ``M``."""
+@dataclass(frozen=True)
+class ModalBasis:
+    """A prebuilt :func:`modal_basis`, reusable by every call whose buffeting matrices are ``scale`` times
+    the reference ones (built by :func:`skewwind_ros.structure.frequency.separation_basis`).
+
+    The modal load matrices are linear in the buffeting matrices, ``W(s A_b) = s W(A_b)`` (eq. 141 folded
+    into eq. 139), so ``M(s A_b) = s^2 M(A_b)`` exactly and ``S_FF = s^2 (v @ M_ref)`` (eq. 139 over the
+    classes). The quasi-steady buffeting matrix is ``1/2 rho U B [...]`` (eq. 51, and eq. 101 for the 2D+1D
+    approach), linear in the mean speed: a basis built at U = 1 m/s serves every speed of one bridge,
+    approach and direction with ``scale = U`` [m/s].
+
+    Attributes
+    ----------
+    M : (n_active K, nm (nm + 1) / 2) the reference basis (:func:`modal_basis`).
+    Wt : (n_active, nm, n_el) the reference modal load matrices (the turbulence components carrying load),
+        kept to check a call's matrices against ``scale * Wt``.
+    active : the turbulence components (0 u, 1 v, 2 w) that carry load.
+    classes : (n_el, n_el) the class table it was built for; n_classes.
+    scale : s: the basis of the buffeting matrices ``s A_ref`` (1 for the reference).
+    """
+
+    M: np.ndarray
+    Wt: np.ndarray
+    active: tuple[int, ...]
+    classes: np.ndarray
+    n_classes: int
+    scale: float = 1.0
+
+    def scaled(self, s: float) -> ModalBasis:
+        """The basis of the buffeting matrices ``s`` times these (nothing is recomputed)."""
+        s = float(s)
+        if not (np.isfinite(s) and s > 0):
+            raise ValueError(f"ModalBasis.scaled: expected a finite factor > 0, got {s!r}")
+        return ModalBasis(self.M, self.Wt, self.active, self.classes, self.n_classes, self.scale * s)
+
+    def fits(self, spectra: SeparationSpectra, Wt: np.ndarray, active) -> str | None:
+        """None if this basis is that of ``spectra``'s classes and the modal load matrices ``Wt``
+        (n_active, nm, n_el) of ``active`` components (``Wt == scale * self.Wt`` to 1e-10 of the largest
+        entry: round-off of the scaling aside), else the reason it is not."""
+        if not isinstance(spectra, SeparationSpectra):
+            return "S_aa is not a SeparationSpectra"
+        if spectra.n_classes != self.n_classes or (spectra.classes is not self.classes and not np.array_equal(
+                spectra.classes, self.classes)):
+            return "S_aa has another separation class table"
+        if tuple(active) != self.active or Wt.shape != self.Wt.shape:
+            return (f"modal load matrices of another shape or other loaded components ({Wt.shape}, "
+                    f"{tuple(active)} against {self.Wt.shape}, {self.active})")
+        ref = self.scale * self.Wt
+        tol = 1e-10 * max(float(np.abs(ref).max()), np.finfo(float).tiny)
+        if np.iscomplexobj(Wt) or not np.all(np.abs(Wt - ref) <= tol):
+            return ("the buffeting matrices are not scale x those the basis was built for (another bridge, "
+                    "approach, direction or scale?)")
+        return None
+
+
+def force_spectra(v: np.ndarray, M: np.ndarray, nm: int, scale: float = 1.0) -> np.ndarray:
+    """``S_FF`` (n_f, nm, nm) from the class values ``v`` (n_f, n_comp, K) and :func:`modal_basis` ``M``,
+    times ``scale`` (``s^2`` of a :class:`ModalBasis`)."""
     tri = v.reshape(v.shape[0], -1) @ M  # (n_f, nm (nm + 1) / 2)
+    if scale != 1.0:
+        tri *= scale
     out = np.empty((v.shape[0], nm, nm))
     r, c = np.triu_indices(nm)
     out[:, r, c] = tri

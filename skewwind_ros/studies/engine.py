@@ -8,7 +8,9 @@
 * ``scheduler="tcp://host:8786"``: a running scheduler (connect timeout ``connect_timeout_s``; an
   unreachable one is a user error).
 
-**Batches.** The tasks to do are cut into batches of ``batch_size`` cases in a fixed order (default
+**Batches.** The tasks to do are cut into batches of ``batch_size`` cases in a fixed order (the flutter
+tasks, then the cases by bridge, approach, direction and speed, so a batch reuses its worker's cached unit
+bases; the order changes no result, each case depends only on its parameters and seed) (default
 :func:`auto_batch`: about four batches per worker, at most 16 cases each); one Dask task computes one batch
 (:func:`~skewwind_ros.studies.model.run_batch`) and the client writes its results as **one shard**
 (studies/store.py: one fsync per batch). At most ``2 x workers`` batches are in flight (``as_completed``
@@ -108,9 +110,15 @@ class Progress:
               file=self.stream or sys.stderr, flush=True)  # (sys.stderr now: it may have been redirected)
 
 
+def _locality(case) -> tuple:
+    """Order of the cases to do: a direction's cases (of one bridge, approach, domain) together, so a batch
+    reuses the worker's cached unit bases (studies/model.py) instead of building one per case."""
+    return (case.domain, case.bridge, case.approach, case.direction_deg, case.U_mps, case.I_u, case.key)
+
+
 def _tasks(spec, store: Store):
     done = store.done_keys()
-    todo = [t for t in (*spec.flutter, *spec.cases) if t.key not in done]
+    todo = [t for t in (*spec.flutter, *sorted(spec.cases, key=_locality)) if t.key not in done]
     return todo, len(spec.cases) + len(spec.flutter) - len(todo)
 
 

@@ -5,8 +5,10 @@ model, and per direction and approach the **unit aeroelastic bases** at U = 1 m/
 matrices of the theory core scale exactly with the mean speed (checked to 1e-16): ``A_b(U) = U A_b(1)``,
 ``K_AE(U) = U^2 K_AE(1)``, ``C_AE(U) = U C_AE(1)`` (eqs. 59-64 and 113-117: the loads are
 ``1/2 rho U^2 B C``, their motion derivatives carry ``U^2`` for displacements and ``U`` for velocities),
-so a case only scales three arrays. Turbulence: Kaimal auto-spectra (wind/spectra.py) with
-``sigma = (1, r_v, r_w) I_u U`` and Davenport coherence ``exp(-C_c f d / U)`` over the element separations.
+so a case only scales three arrays; and the separation path's modal basis ``M`` of eq. 139
+(:func:`unit_separation_basis`, ``M(U) = U^2 M(1)``) is built once per direction as well. Turbulence:
+Kaimal auto-spectra (wind/spectra.py) with ``sigma = (1, r_v, r_w) I_u U`` and Davenport coherence
+``exp(-C_c f d / U)`` over the element separations.
 
 Response quantities per case (the envelope over the girder nodes, Gs components): ``y`` lateral, ``z``
 vertical [m], ``rx`` torsion [rad]: the largest std, its estimated relative error (the grid's nested rule),
@@ -48,8 +50,9 @@ from skewwind_ros.flutter.bridge import (
 )
 from skewwind_ros.structure import buffeting_response_fd, load_bridge, modal_aero_matrices, modal_model
 from skewwind_ros.structure.aeroelastic import wind_element_matrices
+from skewwind_ros.structure.frequency import separation_basis
 from skewwind_ros.structure.grid import response_grid
-from skewwind_ros.structure.separation import SeparationSpectra, pays
+from skewwind_ros.structure.separation import ModalBasis, SeparationSpectra, pays
 from skewwind_ros.structure.uncertainty import std_uncertainty
 from skewwind_ros.studies.store import code_version
 from skewwind_ros.twin.config import twin_config_from_dict
@@ -88,6 +91,27 @@ def unit_bases(bridge: str, n_modes: int, approach: str, direction_deg: float):
     wm = wind_element_matrices(mm.bridge, 1.0, np.deg2rad(direction_deg), 0.0, approach=approach)
     K, C = modal_aero_matrices(mm, wm.K_AE, wm.C_AE)
     return wm.A_b, K, C
+
+
+#: unit separation bases kept per process (about 1 MiB each for the default bridge with 20 modes; the
+#: engine batches a direction's cases together, so a few suffice)
+N_UNIT_SEPARATION_BASES = 16
+
+
+@lru_cache(maxsize=N_UNIT_SEPARATION_BASES)
+def unit_separation_basis(bridge: str, n_modes: int, approach: str,
+                          direction_deg: float) -> ModalBasis | None:
+    """The separation path's modal basis (structure/separation.py ``ModalBasis``) of ``A_b(1)`` at U = 1 m/s
+    for a direction [deg] (cached), or None when the girder has no class table. A case at U uses
+    ``.scaled(U)``: ``A_b(U) = U A_b(1)`` (eq. 51; eq. 101 for 2D+1D), so ``M(U) = U^2 M(1)`` (eq. 139), the
+    basis ``buffeting_response_fd`` otherwise rebuilds for every case (4.3 ms of ~12 ms per 20-mode case)."""
+    classes = _classes(bridge, n_modes)
+    if classes is None:
+        return None
+    n_classes = int(_separations(bridge, n_modes)[0].size)
+    S = SeparationSpectra(classes, lambda f: np.zeros((np.size(f), 3, n_classes)), n_classes)
+    A1 = unit_bases(bridge, n_modes, approach, direction_deg)[0]
+    return separation_basis(_modal(bridge, n_modes), A1, S)
 
 
 @lru_cache(maxsize=4)
@@ -146,8 +170,12 @@ def compute_case(payload: dict, case) -> dict:
     Kae, Cae = U * U * K1, U * C1
     grid = response_grid(mm, Kae, Cae, points_per_peak=float(st["points_per_peak"]))
     S_aa = _spectra(case.bridge, nm, U, float(case.I_u), turb, n_f=len(grid))
-    res = buffeting_response_fd(mm, U * A1, S_aa, grid,
-                                K_ae=Kae, C_ae=Cae, duration_s=float(st["duration_s"]), keep_spectra=False)
+    basis = None
+    if isinstance(S_aa, SeparationSpectra):  # (where it pays: the same decision as without a basis)
+        unit = unit_separation_basis(case.bridge, nm, case.approach, float(case.direction_deg))
+        basis = None if unit is None else unit.scaled(U)
+    res = buffeting_response_fd(mm, U * A1, S_aa, grid, K_ae=Kae, C_ae=Cae,
+                                duration_s=float(st["duration_s"]), keep_spectra=False, basis=basis)
     out = {"n_freqs": np.int64(len(grid)), "std_nodes": res.std_nodes, "std_nodes_acc": res.std_nodes_acc,
            "nu_nodes": res.nu_nodes, "peak_factor": res.peak_factor, "extreme_nodes": res.extreme_nodes,
            "std_rel_err": res.convergence.std_rel_err, "acc_rel_err": res.convergence.acc_rel_err}

@@ -124,3 +124,48 @@ def test_bad_input():
     with pytest.raises(ValueError, match=r"NaN/inf at frequencies \[0.2\]"):
         S(f)
 
+
+
+def test_prebuilt_basis_scaled_by_s_squared_and_refused_for_other_loads():
+    """``separation_basis`` once, then ``basis.scaled(s)`` for buffeting matrices ``s A``: W is linear in A
+    (eq. 141), M quadratic (eq. 139). Scale 1 is the call's own basis bit for bit; another scale equals the
+    rebuilt basis to round-off; a basis of other loads or classes is refused."""
+    from skewwind_ros.structure.frequency import separation_basis
+
+    mm = modal_model("hardanger_imported_modes")
+    rng = np.random.default_rng(4)
+    A = rng.normal(size=(mm.bridge.n_el, 6, 3)) * 100
+    A[..., 1] = 0.0  # a component without load (no product for it, also in the basis)
+    nm = mm.n_modes
+    Kae, Cae = rng.normal(size=(nm, nm)) * 1e-3, rng.normal(size=(nm, nm)) * 1e-3
+    _, S = _davenport(mm.bridge)
+    f = np.linspace(0.005, 0.6, 300)
+    b = separation_basis(mm, A, S)
+    assert b.active == (0, 2) and b.scale == 1.0
+    own = buffeting_response_fd(mm, A, S, f, K_ae=Kae, C_ae=Cae)
+    got = buffeting_response_fd(mm, A, S, f, K_ae=Kae, C_ae=Cae, basis=b)
+    for name in ("std_nodes", "std_nodes_acc", "S_qq"):
+        np.testing.assert_array_equal(getattr(got, name), getattr(own, name))
+    s = 1.7
+    ref = buffeting_response_fd(mm, s * A, S, f, K_ae=Kae, C_ae=Cae)
+    sc = buffeting_response_fd(mm, s * A, S, f, K_ae=Kae, C_ae=Cae, basis=b.scaled(s))
+    np.testing.assert_allclose(sc.std_nodes, ref.std_nodes, rtol=1e-13, atol=1e-14 * ref.std_nodes.max())
+    np.testing.assert_allclose(sc.S_qq, ref.S_qq, rtol=1e-12, atol=1e-13 * np.abs(ref.S_qq).max())
+    with pytest.raises(ValueError, match="not scale x those the basis was built for"):
+        buffeting_response_fd(mm, 2 * A, S, f, basis=b)  # the scale forgotten
+    A2 = A.copy()
+    A2[:, :, 0] *= 1.01
+    with pytest.raises(ValueError, match="not scale x those"):
+        buffeting_response_fd(mm, A2, S, f, basis=b)  # another direction's loads
+    with pytest.raises(ValueError, match="other loaded components"):
+        buffeting_response_fd(mm, rng.normal(size=A.shape), S, f, basis=b)
+    with pytest.raises(ValueError, match="another separation class table"):
+        buffeting_response_fd(mm, A, SeparationSpectra(np.zeros_like(S.classes), S.values, 1), f, basis=b)
+    with pytest.raises(ValueError, match="not a SeparationSpectra"):
+        buffeting_response_fd(mm, A, lambda fc: S(fc), f, basis=b)
+    with pytest.raises(ValueError, match="frequency-dependent"):
+        buffeting_response_fd(mm, np.broadcast_to(A, (f.size, *A.shape)), S, f, basis=b)
+    with pytest.raises(ValueError, match="factor > 0"):
+        b.scaled(float("nan"))
+    with pytest.raises(ValueError, match="must be a SeparationSpectra"):
+        separation_basis(mm, A, lambda fc: S(fc))

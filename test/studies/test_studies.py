@@ -131,6 +131,34 @@ def test_separation_path_equals_the_dense_blocks(tmp_path, monkeypatch):
             np.testing.assert_allclose(a[k][name], x, rtol=1e-12, atol=atol, err_msg=f"{k} {name}")
 
 
+def test_cached_unit_basis_equals_the_per_case_basis_and_is_built_once_per_direction(tmp_path, monkeypatch):
+    """Each worker builds the separation basis once per (bridge, approach, direction) at U = 1 m/s and a
+    case scales it by U^2 (A_b linear in U, eq. 51; M quadratic in A_b, eq. 139): the stored results equal
+    those of the basis rebuilt by every case to 1e-12 relative (measured <= 8e-14 on the default bridge; not
+    bit for bit: U^2 (v M(1)) is not rounded as v M(U)), the grid's error estimates to 1e-14 absolute."""
+    from skewwind_ros.structure import separation
+
+    spec = study_from_mapping(small(grid={"approach": ["3d", "2d"]}, climate=None))
+    built = []
+    real = separation.modal_basis
+    monkeypatch.setattr(separation, "modal_basis", lambda *a: built.append(1) or real(*a))
+    model.unit_separation_basis.cache_clear()
+    cached = Store.open(tmp_path / "cached", spec)
+    assert run_study(spec, cached, serial=True, batch_size=4).done == len(spec.cases)
+    n_dirs = len({(c.approach, c.direction_deg) for c in spec.cases})
+    assert len(built) == n_dirs < len(spec.cases)  # once per (approach, direction), not per case
+    monkeypatch.setattr(model, "unit_separation_basis", lambda *a: None)  # the basis of every case
+    per_case = Store.open(tmp_path / "per_case", spec)
+    assert run_study(spec, per_case, serial=True).done == len(spec.cases)
+    assert len(built) == n_dirs + len(spec.cases)
+    a, b = _arrays(cached), _arrays(per_case)
+    assert a.keys() == b.keys() == {c.key for c in spec.cases}
+    for k in a:
+        for name, x in b[k].items():
+            atol = 1e-14 if "err" in name else 1e-12 * np.abs(x).max() if np.ndim(x) else 0.0
+            np.testing.assert_allclose(a[k][name], x, rtol=1e-12, atol=atol, err_msg=f"{k} {name}")
+
+
 def test_report_has_longterm_and_ratio(tmp_path):
     spec = study_from_mapping(small(grid={"approach": ["3d", "2d"]}))
     store = Store.open(tmp_path / "r", spec)
