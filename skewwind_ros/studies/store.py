@@ -105,6 +105,7 @@ class Store:
         self.failed_dir = self.root / "failed"
         self._where: dict[str, tuple[Path, int | None]] = {}  # key -> (shard, position; None: old layout)
         self._seen: set[Path] = set()
+        self._rows: dict[Path, dict] = {}  # shard -> {position: index row}, of the shards written or read
 
     @classmethod
     def open(cls, root: str | Path, spec=None, create: bool = True) -> Store:
@@ -196,12 +197,15 @@ class Store:
             arrays.update({f"{i}/{k}": v for k, v in result.items()})
         name = "s-" + hashlib.sha256(" ".join(sorted(keys)).encode()).hexdigest()[:16]
         buf = io.BytesIO()
-        np.savez(buf, manifest=np.array(json.dumps(manifest, sort_keys=True)), **arrays)
+        text = json.dumps(manifest, sort_keys=True)
+        np.savez(buf, manifest=np.array(text), **arrays)
         path = self.cases_dir / f"{name}.npz"
         _atomic_write(path, buf.getvalue())
         for i, k in enumerate(keys):
             self._where[k] = (path, i)
         self._seen.add(path)
+        # the index rows of these cases as consolidate would read them back (the manifest as stored)
+        self._rows[path] = {i: _row(m, it[1]) for i, (m, it) in enumerate(zip(json.loads(text), items))}
         for k in keys:
             (self.failed_dir / f"{k}.json").unlink(missing_ok=True)
         return len(items)
@@ -233,15 +237,33 @@ class Store:
         return [json.loads(p.read_text(encoding="utf-8")) for p in sorted(self.failed_dir.glob("*.json"))]
 
     def consolidate(self) -> list[dict]:
-        """Rebuild ``index.json`` from the shards (atomically); returns its rows (params + scalars)."""
+        """Rebuild ``index.json`` from the shards (atomically); returns its rows (params + scalars).
+
+        The rows of the shards this object wrote or read before are kept (built from the same manifest and
+        arrays as it wrote them); only the other shards are read (reading all of them was 1.9 CPU ms per
+        case, more than writing them)."""
+        self._scan()
+        by_shard: dict[Path, list] = {}
+        for p, i in self._where.values():
+            by_shard.setdefault(p, []).append(i)
         rows = []
-        for meta, arr in self.iter_cases():
-            row = {"key": meta["key"], **meta["params"], "seed": meta["seed"]}
-            row.update({k: float(v) for k, v in arr.items() if np.ndim(v) == 0})
-            rows.append(row)
-        rows.sort(key=lambda r: r["key"])
+        for p, pos in sorted(by_shard.items()):
+            known = self._rows.setdefault(p, {})
+            if any(i not in known for i in pos):
+                with np.load(p) as z:
+                    for i in pos:
+                        known[i] = _row(*_case(z, i))
+            rows.extend(known[i] for i in pos)
+        rows = sorted((dict(r) for r in rows), key=lambda r: r["key"])  # (copies: the kept rows stay intact)
         _atomic_write(self.root / "index.json", json.dumps({"study": self.meta, "rows": rows}).encode())
         return rows
+
+
+def _row(meta: dict, arr: dict) -> dict:
+    """The index row of a case: key, parameters, seed and its scalars (as floats)."""
+    row = {"key": meta["key"], **meta["params"], "seed": meta["seed"]}
+    row.update({k: float(v) for k, v in arr.items() if np.ndim(v) == 0})
+    return row
 
 
 def _case(z, i: int | None) -> tuple[dict, dict]:
