@@ -9,9 +9,16 @@ Measured in one run (one BLAS thread in every process), against the aims of issu
   so both sides see the same load of the shared machine: median wall time of each side (the cluster's
   includes its start and stop and the model build in each worker, as in a real study), the ratio of the
   medians (aim >= 1.6x), the load average before each run; per-case cost serial (median wall / N); the
-  per-case overhead of the cluster run ``(workers x (wall - start) - sum of task times) / N`` (worker time
-  not spent computing: scheduling, transfers, idle tail, stop; aim <= 20 ms); memory per worker at the
-  end of the study; bit-identical results;
+  per-case overhead of the cluster run ``(workers x (wall - start) - sum of the workers' task times) /
+  N_workers`` (worker time not spent computing: scheduling, transfers, idle tail, stop; aim <= 20 ms;
+  the cases the client computed while the cluster started are not the workers'); memory per worker at
+  the end of the study; bit-identical results; each cluster run starts its own forkserver (its import
+  in the timed wall, as in a ``skewwind study run``);
+* CPU seconds, which the load of the shared machine changes far less than wall times: the serial run's
+  process CPU and its tasks' CPU; the cluster run's CPU in all its processes (client with the scheduler
+  and the cases it computed, workers, forkserver) and its tasks' CPU; and the ratio the cluster could
+  reach on two otherwise idle cores, serial CPU / (cluster CPU / 2) (an upper bound: it assumes the
+  cluster's CPU spreads perfectly over both cores);
 * one shard's write-then-rename time and size (a batch of cases, one fsync);
 * a projection to 64 cores with the measured per-case cost and the client's serial per-case work
   (scheduling + shard write): ``T = start + max(N c / 64, N (o + w))``.
@@ -20,6 +27,7 @@ Measured in one run (one BLAS thread in every process), against the aims of issu
 from __future__ import annotations
 
 import argparse
+from multiprocessing import forkserver
 import os
 from pathlib import Path
 import statistics
@@ -31,8 +39,8 @@ from dask.distributed import Client, LocalCluster
 import numpy as np
 
 from skewwind_ros.studies import Store, run_study, study_from_mapping
-from skewwind_ros.studies.engine import QUIET_DASK, WORKER_ENV, _rss_mib, auto_batch
-from skewwind_ros.studies.model import _modal, run_task
+from skewwind_ros.studies.engine import QUIET_DASK, WORKER_ENV, _rss_mib, auto_batch, start_forkserver
+from skewwind_ros.studies.model import _modal, clear_caches, run_task
 
 #: the aims of issue 17 (serial / 2-worker cluster wall-time ratio; per-case scheduling overhead [s])
 AIM_RATIO = 1.6
@@ -47,11 +55,35 @@ def _met(ok: bool) -> str:
     return "met" if ok else "NOT met"
 
 
+def _fresh_forkserver() -> float:
+    """Stop this process's forkserver (if any; the private ``multiprocessing.forkserver._forkserver._stop``,
+    the benchmark only), so the next cluster imports :data:`engine.FORKSERVER_PRELOAD` again as the one
+    cluster of a ``skewwind study run`` does: every timed cluster run pays it. Returns the CPU time [s] of
+    the stopped server itself (its preload import and forks, not its workers')."""
+    fs = forkserver._forkserver
+    pid = getattr(fs, "_forkserver_pid", None)
+    cpu = _proc_cpu_s(pid) if pid else 0.0
+    fs._stop()
+    return cpu
+
+
+def _proc_cpu_s(pid: int) -> float:
+    """utime + stime [s] of a process (Linux /proc; 0 elsewhere)."""
+    try:
+        with open(f"/proc/{pid}/stat", encoding="ascii") as f:
+            x = f.read().rsplit(")", 1)[1].split()
+        return (int(x[11]) + int(x[12])) / os.sysconf("SC_CLK_TCK")
+    except (OSError, ValueError, IndexError):
+        return 0.0
+
+
 def _cluster_figures(nm: int) -> dict:
     """Start/stop [s], RSS per idle worker and after one case [MiB], per-task overhead [s] (no-op tasks)."""
     dask.config.set(QUIET_DASK)  # (this benchmark process only: as the engine's cluster)
     os.environ.pop("MALLOC_TRIM_THRESHOLD_", None)  # (as the engine: no trim threshold for the workers)
+    _fresh_forkserver()
     t0 = time.perf_counter()
+    start_forkserver()  # (as the engine: workers forked from a preloaded server)
     cluster = LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None,
                            host="127.0.0.1", env=dict(WORKER_ENV), silence_logs=40)
     client = Client(cluster)
@@ -135,36 +167,62 @@ def main(argv: list[str] | None = None) -> int:  # long: one benchmark report, a
     print(f"study: {N} FD cases, default bridge {nm} modes, 3D, converged grid, {b} cases per task and "
           f"shard; {reps} serial/cluster pairs interleaved (modal model in this process: {t_model:.1f} s)")
     ser_w, dist_w, over, rss = [], [], [], []
+    cpu: dict[str, list[float]] = {"serial": [], "tasks_s": [], "cluster": [], "tasks_c": []}
     with tempfile.TemporaryDirectory() as tmp:
         tmp = Path(tmp)
         for r in range(reps):
             st = Store.open(tmp / f"serial{r}", spec)
+            clear_caches()  # (both runs build their modal model and unit bases, as a fresh process does)
             load = os.getloadavg()[0]
+            c0 = time.process_time()
             s = run_study(spec, st, serial=True)
+            c_ser = time.process_time() - c0
             ser_w.append(s.seconds)
+            cpu["serial"].append(c_ser)
+            cpu["tasks_s"].append(s.task_cpu_s)
             print(f"  A serial  #{r + 1}: {s.seconds:6.1f} s = {1e3 * s.seconds / N:.0f} ms per case "
-                  f"({s.done} done, {s.failed} failed), load {load:.1f}", flush=True)
+                  f"({s.done} done, {s.failed} failed), load {load:.1f}; CPU {c_ser:.1f} s (tasks "
+                  f"{s.task_cpu_s:.1f} s = {1e3 * s.task_cpu_s / N:.1f} ms per case)", flush=True)
             d = Store.open(tmp / f"dist{r}", spec)
+            _fresh_forkserver()  # (each cluster run pays its forkserver's import, as a CLI run does)
+            clear_caches()  # (the cases the client computes while the cluster starts: not warmed by A)
             load = os.getloadavg()[0]
+            c0 = time.process_time()
             t0 = time.perf_counter()
             x = run_study(spec, d, n_workers=2)
             w = time.perf_counter() - t0
+            c_cli = time.process_time() - c0
+            c_fs = _fresh_forkserver()
+            c_wk = sum(x.worker_cpu_s.values())
             dist_w.append(w)
-            o = (2 * (x.seconds - x.start_s) - x.task_seconds) / N
+            n_w = N - x.client_done  # cases of the workers
+            o = (2 * (w - x.start_s) - (x.task_seconds - x.client_task_s)) / n_w if n_w else float("nan")
             over.append(o)
             rss.extend(x.worker_rss_mib.values())
-            print(f"  B cluster #{r + 1}: {w:6.1f} s (start {x.start_s:.1f} s; {x.done} done, {x.failed} "
-                  f"failed; task time {1e3 * x.task_seconds / N:.0f} ms per case in the workers, overhead "
-                  f"{1e3 * o:.1f} ms per case), load {load:.1f}; serial / cluster {s.seconds / w:.2f}x",
-                  flush=True)
+            cpu["cluster"].append(c_cli + c_wk + c_fs)
+            cpu["tasks_c"].append(x.task_cpu_s)
+            print(f"  B cluster #{r + 1}: {w:6.1f} s (start {x.start_s:.1f} s, {x.client_done} cases "
+                  f"computed by the client meanwhile; {x.done} done, {x.failed} failed; task time "
+                  f"{1e3 * (x.task_seconds - x.client_task_s) / max(1, n_w):.0f} ms per case in the workers, "
+                  f"overhead {1e3 * o:.1f} ms per case), load {load:.1f}; serial / cluster "
+                  f"{s.seconds / w:.2f}x; CPU {c_cli + c_wk + c_fs:.1f} s (client {c_cli:.1f}, workers "
+                  f"{c_wk:.1f}, forkserver {c_fs:.1f}; tasks {x.task_cpu_s:.1f} s = "
+                  f"{1e3 * x.task_cpu_s / N:.1f} ms per case)", flush=True)
         same = _identical(st, d)
         t_w, kib = _shard_write(spec, st, tmp, b)
     ms, md = statistics.median(ser_w), statistics.median(dist_w)
-    ratio, o_med = ms / md, statistics.median(over)
+    fin = [o for o in over if np.isfinite(o)]  # (NaN: the client computed every case before a worker)
+    ratio, o_med = ms / md, statistics.median(fin) if fin else float("nan")
     c = ms / N
     print(f"  median: serial {ms:.1f} s ({1e3 * c:.0f} ms per case), cluster {md:.1f} s; serial / cluster "
           f"{ratio:.2f}x; per-case overhead of the cluster {1e3 * o_med:.1f} ms; memory per worker at the "
           f"end {np.mean(rss):.0f} MiB (max {np.max(rss):.0f}); bit-identical serial vs cluster: {same}")
+    mc = {k: statistics.median(v) for k, v in cpu.items()}
+    print(f"  CPU (the load does not change it much), medians: serial run {mc['serial']:.1f} s (its tasks "
+          f"{mc['tasks_s']:.1f} s), cluster run {mc['cluster']:.1f} s in all processes (its tasks "
+          f"{mc['tasks_c']:.1f} s); tasks cluster / serial {mc['tasks_c'] / mc['tasks_s']:.2f}; the "
+          f"cluster's CPU spread over 2 otherwise idle cores against the serial CPU: serial / cluster <= "
+          f"{mc['serial'] / (mc['cluster'] / 2):.2f}x")
     print(f"  store: one shard of {b} cases, write-then-rename with fsync {1e3 * t_w:.1f} ms = "
           f"{1e3 * t_w / b:.2f} ms per case, {kib:.0f} KiB")
     o_client = cf["per_task"] / b + t_w / b

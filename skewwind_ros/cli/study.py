@@ -44,6 +44,8 @@ def main(argv: list[str] | None = None) -> int:
                       batch_size=a.batch_size)
         rss = list(s.worker_rss_mib.values())
         mem = f"; memory per worker {min(rss):.0f}-{max(rss):.0f} MiB" if rss else ""
+        if s.client_done:
+            mem += f"; {s.client_done} computed here while the cluster started"
         print(f"{s.engine}: {s.done} done, {s.failed} failed, {s.skipped} skipped (already stored) in "
               f"{s.seconds:.1f} s ({s.batch_size} cases per batch{mem})")
         return 0 if s.failed == 0 else 1

@@ -37,15 +37,18 @@ from __future__ import annotations
 from collections.abc import Callable
 from dataclasses import dataclass, field
 import hashlib
+import multiprocessing
+from multiprocessing import forkserver
 import os
 import sys
+import threading
 import time
 
-from skewwind_ros.studies.model import run_batch
+from skewwind_ros.studies.model import blas_one_thread, run_batch
 from skewwind_ros.studies.store import Store, code_version
 
 __all__ = ["RunSummary", "run_study", "Progress", "WORKER_ENV", "SchedulerUnreachableError", "auto_batch",
-           "QUIET_DASK"]
+           "QUIET_DASK", "FORKSERVER_PRELOAD", "start_forkserver"]
 
 
 class SchedulerUnreachableError(ValueError):
@@ -61,10 +64,17 @@ WORKER_ENV = {"OPENBLAS_NUM_THREADS": "1", "OMP_NUM_THREADS": "1", "MKL_NUM_THRE
 #: (Dask's default: glibc then returns freed memory to the OS at once and fixes its mmap threshold, so the
 #: 30 MB temporaries of every FD chunk are faulted in afresh: 8,400-9,500 page faults and 31-43 ms of system
 #: CPU per 20-mode case in a worker against 3,000 and 10 ms without it, measured per thread with getrusage)
+#: ; and workers forked from a **forkserver** instead of spawned (below, :func:`start_forkserver`)
 QUIET_DASK = {"distributed.worker.profile.enabled": False, "distributed.admin.tick.interval": "1s",
               "distributed.worker.memory.monitor-interval": "1s",
               "distributed.admin.system-monitor.interval": "2s",
-              "distributed.nanny.pre-spawn-environ.MALLOC_TRIM_THRESHOLD_": None}
+              "distributed.nanny.pre-spawn-environ.MALLOC_TRIM_THRESHOLD_": None,
+              "distributed.worker.multiprocessing-method": "forkserver"}
+#: modules the forkserver imports once, before it forks the workers: a spawned worker imported Python, Dask,
+#: numpy, scipy and the studies itself, 1.5-1.65 CPU s per worker measured here (all of it in the timed wall
+#: of a study, on the cores the cases need); forked from the preloaded server a worker starts in 0.05 CPU s
+#: and the import is paid once per client process (about 1.5 CPU s, not once per worker and per cluster)
+FORKSERVER_PRELOAD = ("distributed", "numpy", "skewwind_ros.studies.model")
 #: the value Dask's nanny leaves in this process's environment after spawning a worker (it updates
 #: ``os.environ`` with its pre-spawn variables), which later workers would inherit
 _DASK_TRIM = ("MALLOC_TRIM_THRESHOLD_", "65536")
@@ -75,7 +85,12 @@ class RunSummary:
     """What a run did: tasks total, skipped (already stored), done now, failed now, wall time [s], engine;
     ``task_seconds``: the compute time summed over the tasks done now (as measured inside the workers) [s];
     ``batch_size``; ``worker_rss_mib``: resident memory of each worker at the end [MiB] (cluster runs);
-    ``start_s``: cluster start (or connect) time [s]."""
+    ``start_s``: cluster start (or connect) time [s]; ``task_cpu_s``: the CPU time of the tasks' threads
+    summed over the tasks done now [s] (what the load of a shared machine does not change, unlike
+    ``task_seconds``); ``worker_cpu_s``: CPU time of each worker process at the end [s] (cluster runs:
+    its tasks, its Dask threads, its start after the fork); ``client_done``, ``client_task_s``: the tasks
+    this process computed while the embedded cluster started, and their compute time [s] (in
+    ``task_seconds`` too)."""
 
     total: int
     skipped: int
@@ -87,6 +102,10 @@ class RunSummary:
     batch_size: int = 1
     worker_rss_mib: dict = field(default_factory=dict)
     start_s: float = 0.0
+    task_cpu_s: float = 0.0
+    worker_cpu_s: dict = field(default_factory=dict)
+    client_done: int = 0
+    client_task_s: float = 0.0
 
 
 class Progress:
@@ -138,7 +157,7 @@ class _Writer:
     def __init__(self, store: Store, progress):
         self.store, self.progress = store, progress
         self.done = self.failed = 0
-        self.task_seconds = 0.0
+        self.task_seconds = self.task_cpu_s = 0.0
 
     def __call__(self, tasks: list, outs: list[dict]) -> None:
         good = []
@@ -146,6 +165,7 @@ class _Writer:
             if out["ok"]:
                 good.append((t, out["result"], out["seconds"], getattr(t, "seed", None)))
                 self.task_seconds += float(out["seconds"])
+                self.task_cpu_s += float(out.get("cpu_s", 0.0))
             else:
                 self.store.write_failure(t, out["error"], out.get("traceback", ""))
         self.store.write_many(good)
@@ -156,20 +176,26 @@ class _Writer:
 
 
 def _run_serial(payload: dict, todo: list, size: int, write: _Writer) -> None:
-    """Batches in this process; a case's result is passed to ``progress`` at once, a batch is written
-    when full, and on Ctrl-C (or any exception) what was computed is written before it propagates."""
-    for batch in _batches(todo, size):
-        outs: list[dict] = []
-        try:
-            for t in batch:
-                outs.extend(run_batch(payload, [t]))
-                if write.progress:
-                    write.progress(write.done + sum(o["ok"] for o in outs),
-                                   write.failed + sum(not o["ok"] for o in outs))
-        finally:
-            progress, write.progress = write.progress, None  # (counted above)
-            write(batch[:len(outs)], outs)
-            write.progress = progress
+    """Batches in this process (one BLAS-limit context for the run); a case's result is passed to
+    ``progress`` at once, a batch is written when full, and on Ctrl-C (or any exception) what was computed
+    is written before it propagates."""
+    with blas_one_thread():
+        for batch in _batches(todo, size):
+            _serial_batch(payload, batch, write)
+
+
+def _serial_batch(payload: dict, batch: list, write: _Writer) -> None:
+    outs: list[dict] = []
+    try:
+        for t in batch:
+            outs.extend(run_batch(payload, [t], limit_blas=False))
+            if write.progress:
+                write.progress(write.done + sum(o["ok"] for o in outs),
+                               write.failed + sum(not o["ok"] for o in outs))
+    finally:
+        progress, write.progress = write.progress, None  # (counted above)
+        write(batch[:len(outs)], outs)
+        write.progress = progress
 
 
 def _batch_key(batch: list) -> str:
@@ -183,6 +209,11 @@ def _rss_mib() -> float:
             return int(f.read().split()[1]) * os.sysconf("SC_PAGE_SIZE") / 2**20
     except (OSError, ValueError, AttributeError):
         return float("nan")
+
+
+def _process_stats() -> tuple[float, float]:
+    """(RSS [MiB], CPU time [s]) of this process (run in each worker at the end of a study)."""
+    return _rss_mib(), time.process_time()
 
 
 def _own_session() -> int:
@@ -201,12 +232,12 @@ def _own_session() -> int:
         return 0
 
 
-def _run_dask(client, payload: dict, todo: list, size: int, n_workers: int, write: _Writer) -> None:
+def _run_dask(client, payload: dict, batches: list[list], n_workers: int, write: _Writer) -> None:
     """Batches on the cluster, at most ``2 n_workers`` in flight (module docstring)."""
     from dask.distributed import as_completed  # lazy: Dask only on clusters
 
     [pl] = client.scatter([payload], broadcast=True)  # one future (a bare dict would scatter per key)
-    pending = iter(_batches(todo, size))
+    pending = iter(batches)
     by_key: dict[str, list] = {}
 
     def submit():
@@ -234,11 +265,14 @@ def _run_dask(client, payload: dict, todo: list, size: int, n_workers: int, writ
 
 def run_study(spec, store: Store, *, serial: bool = False, scheduler: str | None = None, n_workers: int = 2,
               connect_timeout_s: float = 10.0, progress: Callable[[int, int], None] | None = None,
-              on_client: Callable | None = None, batch_size: int | None = None) -> RunSummary:
+              on_client: Callable | None = None, batch_size: int | None = None,
+              compute_while_starting: bool = True) -> RunSummary:
     """Compute every task of ``spec`` not yet in ``store`` (module docstring); returns a RunSummary.
 
     ``batch_size``: cases per engine task and per shard (default :func:`auto_batch`). ``on_client(client)``
-    is called once the Dask client is up (tests use it to kill a worker).
+    is called once the Dask client is up (tests use it to kill a worker). ``compute_while_starting``: this
+    process computes cases (in batches of a quarter of ``batch_size``) while the embedded LocalCluster
+    starts, instead of waiting idle (module docstring).
     """
     t0 = time.perf_counter()
     todo, skipped = _tasks(spec, store)
@@ -249,29 +283,113 @@ def run_study(spec, store: Store, *, serial: bool = False, scheduler: str | None
         _run_serial(payload, todo, size, write)
         store.consolidate()
         return RunSummary(len(todo) + skipped, skipped, write.done, write.failed, time.perf_counter() - t0,
-                          "serial", write.task_seconds, size)
+                          "serial", write.task_seconds, size, task_cpu_s=write.task_cpu_s)
 
     import dask  # lazy: 0.5 s import, only for a cluster
 
     with dask.config.set(QUIET_DASK):
         return _run_cluster(spec, store, todo, skipped, payload, write, t0, scheduler, n_workers,
-                            connect_timeout_s, on_client, batch_size)
+                            connect_timeout_s, on_client, batch_size, compute_while_starting)
+
+
+class _LocalStart(threading.Thread):
+    """The embedded LocalCluster and its Client, started in a thread while the client computes cases.
+
+    Its workers: separate processes with one thread, :data:`WORKER_ENV`, bound to 127.0.0.1, each made a
+    session leader (:func:`_own_session`)."""
+
+    def __init__(self, n_workers: int):
+        super().__init__(name="study-cluster-start", daemon=True)
+        self.n_workers = n_workers
+        self.cluster = self.client = self.error = None
+
+    def run(self) -> None:
+        try:
+            from dask.distributed import Client, LocalCluster  # lazy: Dask only on clusters
+
+            self.cluster = LocalCluster(n_workers=self.n_workers, threads_per_worker=1, processes=True,
+                                        dashboard_address=None, host="127.0.0.1", env=dict(WORKER_ENV),
+                                        silence_logs=40)
+            self.client = Client(self.cluster)
+            self.client.run(_own_session)
+        except BaseException as exc:  # noqa: BLE001 - re-raised in the calling thread by result()
+            self.error = exc
+
+    def result(self):
+        """(cluster, client) once started; the start's exception if it failed (then closed)."""
+        self.join()
+        if self.error is not None:
+            self.close()
+            raise self.error
+        return self.cluster, self.client
+
+    def close(self) -> None:
+        self.join()
+        for x in (self.client, self.cluster):
+            if x is not None:
+                x.close()
+
+
+def _compute_while(alive: Callable[[], bool], payload: dict, todo: list, size: int, write: _Writer) -> int:
+    """Batches of ``todo`` in this process while ``alive()``; returns the tasks done (all of the batches
+    begun; one BLAS-limit context)."""
+    k = 0
+    with blas_one_thread():
+        while k < len(todo) and alive():
+            _serial_batch(payload, todo[k:k + size], write)
+            k += size
+    return min(k, len(todo))
+
+
+def start_forkserver() -> None:
+    """Start multiprocessing's forkserver (if not yet running in this process) with
+    :data:`FORKSERVER_PRELOAD` imported and :data:`WORKER_ENV` (one BLAS thread) in its environment, which
+    the workers forked from it inherit (numpy reads it at import). This process's environment is restored.
+
+    Dask's nanny sets ``pre-spawn-environ`` variables in this process's environment before it starts a
+    worker; a forked worker has the forkserver's environment instead, where the engine leaves none of them
+    (:data:`QUIET_DASK` drops Dask's ``MALLOC_TRIM_THRESHOLD_``)."""
+    if os.environ.get(_DASK_TRIM[0]) == _DASK_TRIM[1]:  # left by an earlier spawning cluster
+        del os.environ[_DASK_TRIM[0]]
+    multiprocessing.get_context("forkserver").set_forkserver_preload(list(FORKSERVER_PRELOAD))
+    saved = {k: os.environ.get(k) for k in WORKER_ENV}
+    os.environ.update(WORKER_ENV)
+    try:
+        forkserver.ensure_running()
+    finally:
+        for k, v in saved.items():
+            if v is None:
+                os.environ.pop(k, None)
+            else:
+                os.environ[k] = v
 
 
 def _run_cluster(spec, store, todo, skipped, payload, write, t0, scheduler, n_workers, connect_timeout_s,
-                 on_client, batch_size) -> RunSummary:
-    from dask.distributed import Client, LocalCluster  # lazy: Dask only on clusters
+                 on_client, batch_size, compute_while_starting) -> RunSummary:
+    # lazy: Dask only on clusters (0.5 CPU s to import)
+    import dask
+    from dask.distributed import Client
 
     cluster = None
+    n_local = 0
+    local_s = 0.0
     if scheduler is None:
         if os.environ.get(_DASK_TRIM[0]) == _DASK_TRIM[1]:  # left by an earlier cluster of this process
             del os.environ[_DASK_TRIM[0]]
-        cluster = LocalCluster(n_workers=n_workers, threads_per_worker=1, processes=True,
-                               dashboard_address=None, host="127.0.0.1", env=dict(WORKER_ENV),
-                               silence_logs=40)
+        if dask.config.get("distributed.worker.multiprocessing-method") == "forkserver":
+            start_forkserver()
         engine = f"LocalCluster({n_workers} workers)"
-        client = Client(cluster)
-        client.run(_own_session)
+        size = batch_size or auto_batch(len(todo), n_workers)
+        starting = _LocalStart(n_workers)
+        starting.start()
+        try:
+            if compute_while_starting:
+                n_local = _compute_while(starting.is_alive, payload, todo, max(1, size // 4), write)
+                local_s = write.task_seconds
+            cluster, client = starting.result()
+        except BaseException:
+            starting.close()
+            raise
     else:
         engine = f"scheduler {scheduler}"
         try:
@@ -280,24 +398,26 @@ def _run_cluster(spec, store, todo, skipped, payload, write, t0, scheduler, n_wo
             raise SchedulerUnreachableError(f"cannot reach the Dask scheduler {scheduler} within "
                                          f"{connect_timeout_s:g} s ({type(exc).__name__})") from None
         n_workers = max(1, len(client.scheduler_info().get("workers", {})))
+        size = batch_size or auto_batch(len(todo), n_workers)
     t_start = time.perf_counter() - t0
-    size = batch_size or auto_batch(len(todo), n_workers)
     rss: dict = {}
+    cpu: dict = {}
     try:
         if on_client is not None:
             on_client(client)
-        _run_dask(client, payload, todo, size, n_workers, write)
+        _run_dask(client, payload, _batches(todo[n_local:], size), n_workers, write)
         try:
-            rss = client.run(_rss_mib)
+            stats = client.run(_process_stats)
+            rss, cpu = ({w: v[i] for w, v in stats.items()} for i in (0, 1))
         except Exception:  # noqa: BLE001 - a measurement only; a worker may have left
-            rss = {}
+            rss, cpu = {}, {}
     finally:
         client.close()
         if cluster is not None:
             cluster.close()
     store.consolidate()
     return RunSummary(len(todo) + skipped, skipped, write.done, write.failed, time.perf_counter() - t0,
-                      engine, write.task_seconds, size, rss, t_start)
+                      engine, write.task_seconds, size, rss, t_start, write.task_cpu_s, cpu, n_local, local_s)
 
 
 def default_workers() -> int:

@@ -47,7 +47,6 @@ import math
 from typing import Any
 
 import numpy as np
-from scipy import optimize, stats
 
 from skewwind_ros.configkit import ConfigError, build, check_keys, option
 
@@ -196,6 +195,7 @@ class ResponseModel:
 
 def _u_grid(sec: Sector, n: int = 4000) -> tuple[np.ndarray, np.ndarray]:
     """Speeds and Weibull pdf x trapezoid weights up to the 1e-14 quantile."""
+    from scipy import stats  # lazy: a study worker needs none of scipy.stats/optimize
     u_hi = sec.A_mps * (-math.log(1e-14)) ** (1.0 / sec.k)
     u = np.linspace(0.0, u_hi, n + 1)[1:]
     pdf = stats.weibull_min.pdf(u, sec.k, scale=sec.A_mps)
@@ -219,6 +219,7 @@ def longterm_exceedance(x: float, model: ResponseModel, climate: Climate, T: flo
 
 def _solve(fun, target: float, scale: float) -> float:
     """x > 0 with fun(x) = target for a decreasing fun (bracketed on a log scale)."""
+    from scipy import optimize  # lazy: a study worker needs none of scipy.stats/optimize
     lo, hi = 1e-6 * scale, scale
     while fun(hi) > target:
         hi *= 2.0
@@ -257,6 +258,7 @@ def direction_n_year(N_yr: float, model: ResponseModel, climate: Climate, T: flo
 def iform_value(N_yr: float, model: ResponseModel, climate: Climate, T: float, st_model: str = "poisson",
                 n_angles: int = 720) -> tuple[float, np.ndarray]:
     """(design value, (n_dir,) per-direction contour maxima) by IFORM (module docstring)."""
+    from scipy import stats  # lazy: a study worker needs none of scipy.stats/optimize
     beta = float(stats.norm.isf(T / (N_yr * YEAR_S)))
     ph = np.linspace(0.0, 2 * np.pi, n_angles, endpoint=False)
     u1, u2 = beta * np.cos(ph), beta * np.sin(ph)

@@ -29,6 +29,7 @@ statistical error, not a grid error).
 
 from __future__ import annotations
 
+from contextlib import nullcontext
 from functools import lru_cache
 import time
 import traceback
@@ -41,13 +42,6 @@ except ImportError:  # optional: then OPENBLAS_NUM_THREADS=1 in the worker envir
     threadpool_limits = None
 
 from skewwind_ros import theory
-from skewwind_ros.flutter.bridge import (
-    ModalData,
-    critical_speed_fast,
-    quasi_steady_2d,
-    quasi_steady_3d,
-    select_modes,
-)
 from skewwind_ros.structure import buffeting_response_fd, load_bridge, modal_aero_matrices, modal_model
 from skewwind_ros.structure.aeroelastic import wind_element_matrices
 from skewwind_ros.structure.frequency import separation_basis
@@ -55,8 +49,6 @@ from skewwind_ros.structure.grid import response_grid
 from skewwind_ros.structure.separation import ModalBasis, SeparationSpectra, pays
 from skewwind_ros.structure.uncertainty import std_uncertainty
 from skewwind_ros.studies.store import code_version
-from skewwind_ros.twin.config import twin_config_from_dict
-from skewwind_ros.twin.pipeline import Twin
 from skewwind_ros.wind.directions import meteo_from_beta_G
 from skewwind_ros.wind.spectra import auto_spectrum
 
@@ -84,11 +76,20 @@ def _separations(bridge: str, n_modes: int) -> tuple[np.ndarray, np.ndarray]:
     return du, inv.reshape(-1)
 
 
+@lru_cache(maxsize=8)
+def _coefficients(section: str, approach: str):
+    """The section's coefficient model (3d: the 3D table; 2d: the normal-wind curves), read once per process
+    (reading the CSV was 20 of the 24 CPU ms of a direction's unit bases)."""
+    return theory.load_coefficients(section) if approach == "3d" else theory.load_normal_coefficients(section)
+
+
 @lru_cache(maxsize=256)
 def unit_bases(bridge: str, n_modes: int, approach: str, direction_deg: float):
     """(A_b(1) (n_el, 6, 3), K_ae(1), C_ae(1) (nm, nm)) at U = 1 m/s for a direction [deg] (cached)."""
     mm = _modal(bridge, n_modes)
-    wm = wind_element_matrices(mm.bridge, 1.0, np.deg2rad(direction_deg), 0.0, approach=approach)
+    ids = np.unique(mm.bridge.aero_section)  # (several sections: wind_element_matrices says so)
+    co = _coefficients(str(ids[0]), approach) if ids.size == 1 and approach in ("3d", "2d") else None
+    wm = wind_element_matrices(mm.bridge, 1.0, np.deg2rad(direction_deg), 0.0, coeffs=co, approach=approach)
     K, C = modal_aero_matrices(mm, wm.K_AE, wm.C_AE)
     return wm.A_b, K, C
 
@@ -195,6 +196,14 @@ def compute_case(payload: dict, case) -> dict:
 
 def compute_flutter(payload: dict, task) -> dict:
     """U_cr = min(flutter, divergence) [m/s] of one bridge, approach and direction (NaN: none below U_max)."""
+    # lazy: flutter tasks only (scipy.optimize; a study worker imports what its tasks need)
+    from skewwind_ros.flutter.bridge import (
+        critical_speed_fast,
+        quasi_steady_2d,
+        quasi_steady_3d,
+        select_modes,
+    )
+
     st = payload["settings"]
     nm = int(st["n_modes"])
     mm = _modal(task.bridge, nm)
@@ -207,9 +216,9 @@ def compute_flutter(payload: dict, task) -> dict:
     sec = str(br.aero_section[0])
     b = np.deg2rad(float(task.direction_deg))
     if task.approach == "3d":
-        se = quasi_steady_3d(br.T_LsGs, theory.load_coefficients(sec), 1.0, b, 0.0, br.B)
+        se = quasi_steady_3d(br.T_LsGs, _coefficients(sec, "3d"), 1.0, b, 0.0, br.B)
     else:
-        se = quasi_steady_2d(br.T_LsGs, theory.load_normal_coefficients(sec), 1.0, b, 0.0, br.B, br.H)
+        se = quasi_steady_2d(br.T_LsGs, _coefficients(sec, "2d"), 1.0, b, 0.0, br.B, br.H)
     r = critical_speed_fast(md, se, U_max=float(st["flutter_U_max_mps"]))
     u_f = float(r.U_cr) if r.found else float("nan")
     return {"U_flutter": np.float64(u_f), "U_div": np.float64(r.U_div),
@@ -219,11 +228,18 @@ def compute_flutter(payload: dict, task) -> dict:
 
 @lru_cache(maxsize=4)
 def _modal_data(bridge: str, n_modes: int, sel):
+    # lazy: flutter tasks only (scipy.optimize; a study worker imports what its tasks need)
+    from skewwind_ros.flutter.bridge import ModalData
+
     return ModalData.from_modal_model(_modal(bridge, n_modes), None if sel is None else np.asarray(sel))
 
 
 def compute_td_case(payload: dict, case) -> dict:
     """The TD response of one case by the in-process twin (module docstring): a dict of scalars and arrays."""
+    # lazy: TD cases only (the twin: 0.5 CPU s more for every worker of an FD study)
+    from skewwind_ros.twin.config import twin_config_from_dict
+    from skewwind_ros.twin.pipeline import Twin
+
     st, turb = payload["settings"], payload["turbulence"]
     br = _modal(case.bridge, int(st["n_modes"])).bridge
     r_v, r_w = turb["ratio_vw"]
@@ -264,7 +280,7 @@ def compute_td_case(payload: dict, case) -> dict:
 
 
 def _one(payload: dict, task) -> dict:
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.thread_time()
     try:
         if task.key.startswith("flutter-"):
             res = compute_flutter(payload, task)
@@ -272,14 +288,23 @@ def _one(payload: dict, task) -> dict:
             res = compute_td_case(payload, task)
         else:
             res = compute_case(payload, task)
-        return {"key": task.key, "ok": True, "result": res, "seconds": time.perf_counter() - t0}
+        return {"key": task.key, "ok": True, "result": res, "seconds": time.perf_counter() - t0,
+                "cpu_s": time.thread_time() - c0}
     except Exception as exc:  # noqa: BLE001 - a failing case is recorded with its error, the study goes on
         return {"key": task.key, "ok": False, "error": f"{type(exc).__name__}: {' '.join(str(exc).split())}",
                 "traceback": traceback.format_exc(limit=6), "seconds": time.perf_counter() - t0}
 
 
-def run_batch(payload: dict, tasks) -> list[dict]:
-    """:func:`run_task` for a batch of tasks (one engine task; one BLAS-limit context for all); never raises.
+def blas_one_thread():
+    """A context limiting BLAS to one thread (threadpoolctl; a no-op without it: then
+    ``OPENBLAS_NUM_THREADS=1`` in the environment does it). Entering it costs about 1 CPU ms (it scans the
+    loaded libraries): once per batch or run, not per case."""
+    return nullcontext() if threadpool_limits is None else threadpool_limits(1)
+
+
+def run_batch(payload: dict, tasks, *, limit_blas: bool = True) -> list[dict]:
+    """:func:`run_task` for a batch of tasks (one engine task; one BLAS-limit context for all, none with
+    ``limit_blas=False``: the caller holds one); never raises.
 
     A worker whose code version differs from the client's (``payload["code_version"]``, a remote cluster
     with another install) computes nothing: every task is returned as failed with that reason, since its
@@ -290,15 +315,21 @@ def run_batch(payload: dict, tasks) -> list[dict]:
         err = (f"ValueError: worker code version {code_version()} differs from the client's {want} (another "
                "install on the cluster): not computed")
         return [{"key": t.key, "ok": False, "error": err, "seconds": 0.0} for t in tasks]
-    if threadpool_limits is None:
-        return [_one(payload, t) for t in tasks]
-    with threadpool_limits(1):
+    with blas_one_thread() if limit_blas else nullcontext():
         return [_one(payload, t) for t in tasks]
 
 
 def run_task(payload: dict, task) -> dict:
     """Compute a case or a flutter task with one BLAS thread; never raises (an error is returned).
 
-    Returns ``{"key", "ok", "result" (dict of arrays) or "error" (one line), "traceback", "seconds"}``.
+    Returns ``{"key", "ok", "result" (dict of arrays) or "error" (one line), "traceback", "seconds" (wall),
+    "cpu_s" (CPU of the task's thread; results only)}``.
     """
     return run_batch(payload, [task])[0]
+
+
+def clear_caches() -> None:
+    """Forget every per-process cache of this module (modal models, unit bases, separation tables and
+    bases, coefficient models): the next case builds them again, as a fresh worker does (benchmarks)."""
+    for f in (_modal, _separations, _coefficients, unit_bases, unit_separation_basis, _classes, _modal_data):
+        f.cache_clear()

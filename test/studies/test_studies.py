@@ -227,8 +227,9 @@ def test_serial_and_local_cluster_are_bit_identical_with_a_killed_worker(tmp_pat
         pids.extend(client.run(os.getpid).values())
         seen.update(client.run(_worker_state))
 
-    s = run_study(spec, dist, n_workers=2, progress=progress, on_client=on_client)
-    assert killed and len(pids) == 2
+    s = run_study(spec, dist, n_workers=2, progress=progress, on_client=on_client,
+                  compute_while_starting=False)  # (else the client may compute all before a worker is up)
+    assert killed and len(pids) == 2 and s.client_done == 0
     # each worker its own session (CPU share under autogroup), Dask's trim threshold not in its environment
     assert sorted(seen.values()) == sorted((p, None) for p in pids), seen
     n_bad = sum(c.bridge == "nosuch_bridge" for c in spec.cases)
@@ -240,6 +241,22 @@ def test_serial_and_local_cluster_are_bit_identical_with_a_killed_worker(tmp_pat
     for k in a:
         for name in a[k]:
             assert np.array_equal(a[k][name], b[k][name]), (k, name)
+
+
+def test_cases_computed_while_the_cluster_starts_are_the_serial_ones(tmp_path):
+    """The client computes batches while the embedded LocalCluster starts (an idle core otherwise), then
+    hands the rest to the workers: every case once, bit-identical to the serial run."""
+    pytest.importorskip("distributed")
+    spec = study_from_mapping(small(grid={"U_mps": [15.0, 20.0, 25.0, 30.0, 35.0, 40.0]}, climate=None))
+    ser = Store.open(tmp_path / "serial", spec)
+    run_study(spec, ser, serial=True)
+    dist = Store.open(tmp_path / "dist", spec)
+    s = run_study(spec, dist, n_workers=2, batch_size=4)
+    assert s.client_done >= 1 and s.done == len(spec.cases) and s.failed == 0  # begun before the start ends
+    assert s.client_task_s > 0 and s.task_cpu_s > 0
+    a, b = _arrays(ser), _arrays(dist)
+    assert a.keys() == b.keys() == {c.key for c in spec.cases}
+    assert all(np.array_equal(a[k][n], b[k][n]) for k in a for n in a[k])
 
 
 def _worker_state():
@@ -382,6 +399,28 @@ def test_store_batches_no_double_write_old_layout_and_unreadable_shard(tmp_path)
     (st.cases_dir / "s-broken.npz").write_bytes(b"PK not a zip")
     with pytest.raises(ValueError, match="s-broken.npz: unreadable store shard"):
         Store.open(tmp_path / "s", spec)
+
+
+def test_index_from_the_rows_written_equals_the_index_read_back(tmp_path):
+    """consolidate keeps the rows of the shards it wrote (not read back): the same index.json, byte for byte,
+    as a fresh Store reading every shard; a shard added by another process is read."""
+    spec = study_from_mapping(small(grid={"approach": ["3d", "2d"]}, climate=None))
+    st = Store.open(tmp_path / "s", spec)
+    run_study(spec, st, serial=True, batch_size=4)
+    written = (tmp_path / "s" / "index.json").read_bytes()
+    assert len(Store.open(tmp_path / "s", spec).consolidate()) == len(spec.cases)
+    assert (tmp_path / "s" / "index.json").read_bytes() == written
+    other = Store.open(tmp_path / "s", spec)
+    c = spec.cases[0]
+    meta, arr = other.read(c.key)
+    part = Store.open(tmp_path / "p", spec)
+    part.write_many([(c, arr, 0.0, c.seed)])
+    part.consolidate()
+    for p in (tmp_path / "s" / "cases").glob("*.npz"):
+        if p.name not in {q.name for q in part.cases_dir.glob("*.npz")}:
+            (part.cases_dir / p.name).write_bytes(p.read_bytes())  # written by "another process"
+    assert len(part.consolidate()) == len(spec.cases)
+    assert json.loads((tmp_path / "p" / "index.json").read_bytes())["rows"] == json.loads(written)["rows"]
 
 
 def _fresh(case):
