@@ -285,7 +285,11 @@ def run_study(spec, store: Store, *, serial: bool = False, scheduler: str | None
         return RunSummary(len(todo) + skipped, skipped, write.done, write.failed, time.perf_counter() - t0,
                           "serial", write.task_seconds, size, task_cpu_s=write.task_cpu_s)
 
-    import dask  # lazy: 0.5 s import, only for a cluster
+    # lazy: 0.5 s import, only for a cluster. distributed before the config.set: its defaults must be in
+    # dask's config already, or leaving the set removes the whole "distributed" section it inserted (the
+    # next cluster of the process failed with KeyError 'comm')
+    import dask
+    import distributed  # noqa: F401
 
     with dask.config.set(QUIET_DASK):
         return _run_cluster(spec, store, todo, skipped, payload, write, t0, scheduler, n_workers,

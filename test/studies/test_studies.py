@@ -259,6 +259,31 @@ def test_cases_computed_while_the_cluster_starts_are_the_serial_ones(tmp_path):
     assert all(np.array_equal(a[k][n], b[k][n]) for k in a for n in a[k])
 
 
+def test_two_cluster_runs_in_a_fresh_process(tmp_path):
+    """A second embedded cluster in the same process (the Python API): Dask's config intact after the
+    first (it lost its "distributed" section when distributed was first imported inside the engine's
+    config.set, and the second cluster failed with KeyError 'comm')."""
+    pytest.importorskip("distributed")
+    import subprocess
+    import sys
+
+    code = ("import sys\n"
+            "from skewwind_ros.studies import Store, run_study, study_from_mapping\n"
+            "if __name__ == '__main__':\n"
+            "    spec = study_from_mapping({'study': {'n_modes': 2, 'flutter': False}, 'grid': {'bridge': "
+            "['bergsoysund'], 'U_mps': [20.0], 'direction_deg': [0.0, 20.0]}})\n"
+            "    for i in range(2):\n"
+            "        s = run_study(spec, Store.open(sys.argv[1] + str(i), spec), n_workers=1, "
+            "compute_while_starting=False)\n"
+            "        assert s.done == 2, s\n"
+            "    print('two runs ok')\n")
+    f = tmp_path / "two.py"
+    f.write_text(code)
+    r = subprocess.run([sys.executable, str(f), str(tmp_path / "s")], capture_output=True, text=True,
+                       timeout=300)
+    assert r.returncode == 0 and "two runs ok" in r.stdout, r.stderr[-2000:]
+
+
 def _worker_state():
     return os.getsid(0), os.environ.get("MALLOC_TRIM_THRESHOLD_")
 
