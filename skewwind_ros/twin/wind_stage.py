@@ -50,9 +50,14 @@ class WindStage:
     ----------
     cfg : TwinConfig
     layout : Layout
+    ahead : int
+        Segment hops of the stream made ahead in a background thread while earlier hops' samples are handed
+        out (:class:`~skewwind_ros.wind.streaming.WindStream` ``ahead``; the same values; 0: inline): a
+        lockstep run does not stop for ~0.3-0.4 s of turbulence synthesis every ``stream_hop_s`` of data.
+        Memory: one (hop, points, 3) float64 array per hop ahead (29 MB on the default twin).
     """
 
-    def __init__(self, cfg: TwinConfig, layout: Layout):
+    def __init__(self, cfg: TwinConfig, layout: Layout, ahead: int = 1):
         self.cfg, self.layout = cfg, layout
         self.storm = storm_of(cfg, layout)
         A = len(layout.anemometers)
@@ -60,7 +65,7 @@ class WindStage:
         self.A, self.E = A, layout.n_elements
         self.pts = pts
         self.stream = WindStream(pts, self.storm, sample_rate=1.0 / cfg.dt, hop_s=cfg.stream_hop_s,
-                                 rng=np.random.default_rng(cfg.seed))
+                                 rng=np.random.default_rng(cfg.seed), ahead=ahead)
         self.mean = self.stream.mean
         self._T_EnuGw = T_EnuGw(self.mean.beta_G[:A], self.mean.theta_G[:A], self.storm.azimuth_X)  # (A,3,3)
         self._mean_cols = np.stack([self.mean.U[A:], self.mean.beta_G[A:], self.mean.theta_G[A:]], -1)
@@ -97,11 +102,12 @@ class WindStage:
         self._thread.start()
 
     def stop_prefetch(self) -> None:
-        """Stop the prefetch thread (if any)."""
+        """Stop the prefetch thread (if any) and the stream's hop ahead."""
         if getattr(self, "_thread", None) is not None:
             self._stop.set()
             self._thread.join(timeout=5.0)
             self._thread = None
+        self.stream.close()
 
     def _uvw(self, n: int) -> np.ndarray:
         if getattr(self, "_thread", None) is None:

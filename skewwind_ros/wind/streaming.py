@@ -38,6 +38,9 @@ band (a (n, K) x (K, 3 n_p) product, K ~ long_hop_s / (B+V) dt); see ``skewwind 
 
 from __future__ import annotations
 
+import queue
+import threading
+
 import numpy as np
 
 from skewwind_ros.wind.config import Storm
@@ -77,6 +80,12 @@ class WindStream:
         Random source; default ``np.random.default_rng(storm.seed)``.
     simulator : FieldSimulator, optional
         Reuse a prebuilt simulator (same points/storm).
+    ahead : int
+        Segment hops made ahead in a background thread (the first at construction, then the next ones while
+        fewer than this many wait to be taken), so that a caller asking for blocks at a steady pace does not
+        wait for a whole hop (~0.3-0.4 s of CPU for 200 points x 6000 samples) every ``hop_s``; the hops are
+        made one at a time in order, so the stream is the same, bit for bit, as without. Default 0: every
+        hop inline, in the caller's thread. :meth:`close` stops the worker.
 
     Examples
     --------
@@ -90,7 +99,7 @@ class WindStream:
     def __init__(self, points: np.ndarray, storm: Storm, *, sample_rate: float | None = None,
                  hop_s: float = 300.0, overlap: float = 0.25, long_hop_s: float = 3600.0,
                  rng: np.random.Generator | int | None = None,
-                 simulator: FieldSimulator | None = None) -> None:
+                 simulator: FieldSimulator | None = None, ahead: int = 0) -> None:
         self.sim = simulator or FieldSimulator(points, storm, sample_rate=sample_rate)
         self.fs = self.sim.fs
         if not np.isfinite(hop_s) or hop_s <= 0:
@@ -110,6 +119,14 @@ class WindStream:
         self._tail = self._segment()[self.B:] * self._fall  # falling part of a virtual previous segment
         self._buf = np.empty((0, self.sim.n_points, 3))
         self.samples_emitted = 0
+        self._ahead: tuple | None = None  # (worker thread, queue of made hops, free slots, stop event)
+        self._ahead_left: list[tuple[str, object]] = []
+        #: with ``ahead``: no hop is made ahead that starts at or after this sample (a finite run's end);
+        #: asked for anyway, it is made inline
+        self.ahead_until: int | None = None
+        if ahead:  # the first hop inline (it is wanted first), the next ones by the worker
+            self._ahead_left.append(("hop", self._hop()))
+            self._start_ahead(int(ahead))
 
     def target_std(self) -> np.ndarray:
         """Band-limited target std (n_p, 3) [m/s] of the stream: both frequency grids, see module doc."""
@@ -136,15 +153,69 @@ class WindStream:
         return self.sim.simulate(self.seg_len, self._rng).uvw
 
     def _hop(self) -> np.ndarray:
-        x = self._segment()  # (B + V, n_p, 3)
-        out = x[: self.B].copy()
+        x = self._segment()  # (B + V, n_p, 3), a new array: its first B samples become the hop in place
+        self._tail, tail = self._fall * x[self.B:], self._tail
+        out = x[: self.B]
         out[: self.V] *= self._rise
-        out[: self.V] += self._tail
-        self._tail = self._fall * x[self.B:]
+        out[: self.V] += tail
         start = self._hop_index * self.B
         self._hop_index += 1
         out += self._low.evaluate(start, self.B)
         return out
+
+    def _start_ahead(self, depth: int) -> None:
+        """A worker that makes the next hops, in order, while fewer than ``depth`` of them wait to be taken;
+        the only caller of ``_hop`` until :meth:`close`."""
+        q: queue.SimpleQueue = queue.SimpleQueue()
+        slots, stop = threading.Semaphore(depth), threading.Event()
+
+        def work() -> None:
+            while not stop.is_set():
+                if self.ahead_until is not None and self._hop_index * self.B >= self.ahead_until:
+                    return  # the caller wants no sample from the next hop on: it would be made in vain
+                if not slots.acquire(timeout=0.1):
+                    continue
+                try:
+                    q.put(("hop", self._hop()))
+                except BaseException as exc:  # noqa: BLE001 - handed to the caller in _next_hop
+                    q.put(("error", exc))
+                    return
+
+        self._ahead = (threading.Thread(target=work, name="wind-hop-ahead", daemon=True), q, slots, stop)
+        self._ahead[0].start()
+
+    def _next_hop(self) -> np.ndarray:
+        if self._ahead_left:  # made ahead (the first hop, or the hops left by close())
+            item = self._ahead_left.pop(0)
+        elif self._ahead is None:
+            return self._hop()
+        else:
+            th, q, slots, _ = self._ahead
+            while True:
+                try:
+                    item = q.get(timeout=0.1)
+                    break
+                except queue.Empty:
+                    if not th.is_alive() and q.empty():  # past ``ahead_until``, or closed by another thread
+                        self._ahead = None
+                        return self._next_hop()
+            slots.release()
+        if item[0] == "error":  # the stream's state is that of a failed hop: no further hops ahead
+            self.close()
+            raise item[1]
+        return item[1]
+
+    def close(self) -> None:
+        """Stop making hops ahead (``ahead``): wait for the hop in progress; the stream then goes on inline,
+        unchanged (the hops already made are used first)."""
+        if self._ahead is None:
+            return
+        th, q, _, stop = self._ahead
+        stop.set()
+        th.join()
+        while not q.empty():
+            self._ahead_left.append(q.get_nowait())
+        self._ahead = None
 
     def next_block(self, n_samples: int) -> np.ndarray:
         """The next ``n_samples`` samples, shape (n_samples, n_p, 3), u, v, w in Gw [m/s]."""
@@ -154,7 +225,7 @@ class WindStream:
         parts = [self._buf]
         have = self._buf.shape[0]
         while have < n:
-            h = self._hop()
+            h = self._next_hop()
             parts.append(h)
             have += h.shape[0]
         allp = np.concatenate(parts, axis=0) if len(parts) > 1 else self._buf

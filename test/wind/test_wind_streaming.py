@@ -114,6 +114,42 @@ def test_block_size_invariance_and_seed():
         WindStream(PTS[:3], STORM, hop_s=0.0)
 
 
+def test_hops_made_ahead_give_the_same_stream_bit_for_bit():
+    """``ahead``: the hops made in a background thread are the inline stream's, whatever the depth, the
+    block sizes, a ``close`` midway (the hops already made are used first, then inline) or ``ahead_until``
+    (no hop made ahead past it; asked for anyway, made inline)."""
+    ref = WindStream(PTS[:3], STORM, hop_s=5.0).next_block(523)
+    for depth in (1, 2, 3):
+        s = WindStream(PTS[:3], STORM, hop_s=5.0, ahead=depth)
+        parts = [s.next_block(k) for k in (1, 0, 37, 100, 49)]
+        s.close()
+        assert s._ahead is None
+        parts.append(s.next_block(523 - 187))
+        assert np.array_equal(np.concatenate(parts), ref)
+    s = WindStream(PTS[:3], STORM, hop_s=5.0, ahead=1)
+    s.ahead_until = 100  # hop 0 (samples 0..49) inline at construction, hop 1 by the worker, no hop 2 ahead
+    s._ahead[0].join(timeout=30.0)
+    assert not s._ahead[0].is_alive() and s._hop_index <= 2
+    assert np.array_equal(np.concatenate([s.next_block(k) for k in (99, 1, 423)]), ref)
+    assert s._ahead is None
+
+
+def test_a_failed_hop_ahead_is_raised_to_the_caller():
+    s = WindStream(PTS[:3], STORM, hop_s=5.0, ahead=1)
+    s.close()
+    made = len(s._ahead_left)  # the hops made before close() are still handed out first
+
+    def broken():
+        raise RuntimeError("hop failed in the worker")
+
+    s._hop = broken
+    s._start_ahead(1)
+    assert s.next_block(made * s.B).shape == (made * s.B, 3, 3)
+    with pytest.raises(RuntimeError, match="in the worker"):
+        s.next_block(1)
+    assert s._ahead is None  # no worker left behind
+
+
 def test_low_band_is_the_windowed_cosine_sum_whatever_the_chunks():
     """LowBand.evaluate against a direct sum over segments and harmonics written here (module doc):
     y[t] = sum_m sin(pi (tau + 1/2) / (2 B_L)) sum_k Re(A_mk exp(2 pi i f_k tau / fs)), tau = t - (m - 1) B_L;
