@@ -217,7 +217,7 @@ class CoefficientTable:
             i = np.clip(np.searchsorted(self._bext, bw, side="right") - 1, 0, nb - 1)
             s = (bw - self._bext[i]) / self._hb[i]
         t = self.theta
-        if np.any(theta < t[0]) or np.any(theta > t[-1]):
+        if (theta < t[0]).any() or (theta > t[-1]).any():
             if self.theta_outside == "raise":
                 bad = theta[(theta < t[0]) | (theta > t[-1])].ravel()[0]
                 raise ValueError(f"theta: {np.rad2deg(bad):.6g} deg is outside the coefficient table range "
@@ -238,7 +238,8 @@ class CoefficientTable:
     def _eval(self, beta, theta, derivatives: bool, chunk: int = 4096):
         b = as_float("beta", beta)
         t = as_float("theta", theta)
-        b, t = np.broadcast_arrays(b, t)
+        if b.shape != t.shape:
+            b, t = np.broadcast_arrays(b, t)
         shape = b.shape
         b, t = b.ravel(), t.ravel()
         outs = [np.empty((b.size, 6)) for _ in range(3 if derivatives else 1)]
@@ -246,25 +247,47 @@ class CoefficientTable:
         for lo in range(0, b.size, chunk):
             sl = slice(lo, lo + chunk)
             i, j, s, u = self._locate(b[sl], t[sl])
-            held = None
-            if self.theta_outside == "hold":
-                held = (t[sl] < self.theta[0]) | (t[sl] > self.theta[-1])
             n = s.size
-            a = np.take(self._cells, i * nt1 + j, axis=0)  # (n, 4 q, 24 = 4 p x 6)
-            one = np.ones(n)
-            tp = np.stack([one, u, u * u, u * u * u], axis=1)[:, None, :]
-            sp = np.stack([one, s, s * s, s * s * s], axis=1)[:, None, :]
-            v = np.matmul(tp, a).reshape(n, 4, 6)  # sum over the theta powers
-            outs[0][sl] = np.matmul(sp, v)[:, 0]
+            a = np.take(self._cells, i * nt1 + j, axis=0)  # (n, 4 theta powers q, 24 = 4 beta powers p x 6)
+            u1, s1 = u[:, None], s[:, None]
+            # Horner in theta: v[:, p x 6] = sum_q a[:, q] u**q, then in beta: C = sum_p v_p s**p
+            v = a[:, 3] * u1
+            v += a[:, 2]
+            v *= u1
+            v += a[:, 1]
+            v *= u1
+            v += a[:, 0]
+            v = v.reshape(n, 4, 6)
+            out = outs[0][sl]
+            np.multiply(v[:, 3], s1, out=out)
+            out += v[:, 2]
+            out *= s1
+            out += v[:, 1]
+            out *= s1
+            out += v[:, 0]
             if derivatives:
-                z = np.zeros(n)
-                dtp = np.stack([z, one, 2 * u, 3 * u * u], axis=1)[:, None, :]
-                dsp = np.stack([z, one, 2 * s, 3 * s * s], axis=1)[:, None, :]
-                outs[1][sl] = np.matmul(dsp, v)[:, 0] / self._hb[i][:, None]
-                vt = np.matmul(dtp, a).reshape(n, 4, 6)
-                outs[2][sl] = np.matmul(sp, vt)[:, 0] / self._ht[j][:, None]
-                if held is not None and held.any():
-                    outs[2][sl][held] = 0.0
+                db = outs[1][sl]  # d/ds = v1 + 2 v2 s + 3 v3 s**2, then d s / d beta = 1 / h_beta
+                np.multiply(v[:, 3], 3.0 * s1, out=db)
+                db += 2.0 * v[:, 2]
+                db *= s1
+                db += v[:, 1]
+                db /= self._hb[i][:, None]
+                vt = a[:, 3] * (3.0 * u1)  # d/du of the theta polynomial
+                vt += 2.0 * a[:, 2]
+                vt *= u1
+                vt += a[:, 1]
+                vt = vt.reshape(n, 4, 6)
+                dt = outs[2][sl]
+                np.multiply(vt[:, 3], s1, out=dt)
+                dt += vt[:, 2]
+                dt *= s1
+                dt += vt[:, 1]
+                dt *= s1
+                dt += vt[:, 0]
+                dt /= self._ht[j][:, None]
+                if self.theta_outside == "hold":
+                    held = (t[sl] < self.theta[0]) | (t[sl] > self.theta[-1])
+                    dt[held] = 0.0
         return [o.reshape(shape + (6,)) for o in outs]
 
     def partials(self, beta, theta):

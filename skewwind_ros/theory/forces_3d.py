@@ -16,7 +16,7 @@ from __future__ import annotations
 import numpy as np
 
 from skewwind_ros.theory._checks import as_float, positive, rotation
-from skewwind_ros.theory.frames import T_LsdLs, wind_angles
+from skewwind_ros.theory.frames import T_LsdLs_entries, wind_angles, wind_angles_xyz
 
 __all__ = ["Forces3D", "forces_3d", "mean_forces_3d"]
 
@@ -97,9 +97,13 @@ class Forces3D:
     What does not change from one time step to the next is checked once here (``T_LsGw`` proper rotations,
     ``U``, ``B`` > 0) and the mean force of eq. 39 is computed once, on the first buffeting call; each call
     then only checks and processes the per-step inputs. Parameters and errors as :func:`forces_3d`.
+
+    ``T_GwX`` (E, 3, 3), optional: the frame X of the element motion given to a call and of the forces it
+    returns (``v_Gw = T_GwX v_X``; e.g. the structure's Gs with ``T_GwGs``); the turbulence stays in Gw.
+    Default: X = Gw. The rotation X -> Ls is chained once here, so a call in X costs what a call in Gw does.
     """
 
-    def __init__(self, coeffs, T_LsGw, U, B, rho=1.25, *, exact_rotation: bool = True):
+    def __init__(self, coeffs, T_LsGw, U, B, rho=1.25, *, exact_rotation: bool = True, T_GwX=None):
         T = rotation("T_LsGw", T_LsGw)
         if T.ndim != 3:
             raise ValueError(f"T_LsGw: expected shape (E, 3, 3), got {T.shape}")
@@ -108,17 +112,30 @@ class Forces3D:
         self.rho, self.exact_rotation = float(rho), bool(exact_rotation)
         self._Ue = np.broadcast_to(self.U, (self.E,))
         self._Bd = _bdiag(np.broadcast_to(self.B, (self.E,)))
+        if T_GwX is None:
+            self.T_GwX, TX = None, T
+        else:
+            X = rotation("T_GwX", T_GwX)
+            if X.shape != T.shape:
+                raise ValueError(f"T_GwX: expected shape {T.shape} (like T_LsGw), got {X.shape}")
+            self.T_GwX, TX = X, T @ X
+        self._TX = np.ascontiguousarray(TX)                      # X -> Ls
+        self._TXt = np.ascontiguousarray(np.swapaxes(TX, 1, 2))   # its transpose (row vectors @ it)
+        self._U_Ls = self._Ue[:, None] * T[:, :, 0]             # the mean wind [U, 0, 0]_Gw in Ls (E, 3)
+        self._qBd = 0.5 * self.rho * self._Bd                   # 1/2 rho diag(B, B, B, B^2, B^2, B^2) (E, 6)
         self._mean: np.ndarray | None = None
 
     @property
     def mean(self) -> np.ndarray:
-        """Mean force per unit length (E, 6) in Gw (eq. 39)."""
+        """Mean force per unit length (E, 6) in Gw (eq. 39), or in X when ``T_GwX`` was given."""
         if self._mean is None:
-            self._mean = mean_forces_3d(self.coeffs, self.T, self.U, self.B, self.rho)
+            m = mean_forces_3d(self.coeffs, self.T, self.U, self.B, self.rho)
+            self._mean = m if self.T_GwX is None else _apply6(np.swapaxes(self.T_GwX, -1, -2), m)
         return self._mean
 
     def __call__(self, a_Gw, Delta_Gw=None, Delta_dot_Gw=None, *, buffeting: bool = True) -> np.ndarray:
-        """Forces (..., E, 6) in Gw for turbulence ``a_Gw`` (..., E, 3) and optional element motion."""
+        """Forces (..., E, 6) in Gw (or X) for turbulence ``a_Gw`` (..., E, 3) in Gw and optional element
+        motion (..., E, 6) in Gw (or X)."""
         E = self.E
         a = as_float("a_Gw", a_Gw, shape_tail=(E, 3))
         D = None if Delta_Gw is None else as_float("Delta_Gw", Delta_Gw, shape_tail=(E, 6))
@@ -127,41 +144,62 @@ class Forces3D:
         n = int(np.prod(lead, dtype=int))
 
         def flat(x, k):
-            return None if x is None else np.broadcast_to(x, lead + (E, k)).reshape(n, E, k)
+            if x is None:
+                return None
+            return x.reshape(n, E, k) if x.shape[:-2] == lead else np.broadcast_to(x, lead + (E, k)).reshape(
+                n, E, k)
 
         a2, D2, Dd2 = flat(a, 3), flat(D, 6), flat(Dd, 6)
         out = np.empty((n, E, 6))
         step = max(1, _BLOCK // max(E, 1))  # rows per block: keeps the intermediates in cache
         for lo in range(0, n, step):
             sl = slice(lo, lo + step)
-            out[sl] = _forces_block(self.coeffs, self.T, self._Ue, self._Bd, self.rho, a2[sl],
-                                    None if D2 is None else D2[sl], None if Dd2 is None else Dd2[sl],
-                                    self.exact_rotation)
+            out[sl] = self._block(a2[sl], None if D2 is None else D2[sl], None if Dd2 is None else Dd2[sl])
         if buffeting:
             out -= self.mean
         return out.reshape(lead + (E, 6))
 
+    def _block(self, a, D, Dd):
+        """eqs. 22-27, 30-31, 34-35/52-54 for (rows, E) samples; returns (rows, E, 6) f_ad in Gw (or X).
+
+        ``U~~_Ls = T_LsGw (a + [U, 0, 0]) - T_LsX Delta_dot_X`` (eqs. 22-26), ``U~~_Lsd = T_LsdLs U~~_Ls``
+        (eq. 27) with T_LsdLs from the rotations ``T_LsX Delta_X[3:]`` (eqs. 28-29); the force in Lsd rotated
+        back to X by ``T_XLs T_LsLsd`` (eq. 52). The small rotations are batched matrix products on row
+        vectors (``v^T T^T = (T v)^T``): a few calls per block whatever its size.
+        """
+        V = _einsum("eij,...ej->...ei", self.T, a)
+        V += self._U_Ls
+        # the motion in Ls: rows [rotation, translational velocity] (..., E, 2, 3) @ T_LsX^T
+        if D is not None and Dd is not None:
+            mo = np.matmul(np.stack([D[..., 3:], Dd[..., :3]], axis=-2), self._TXt)
+            r, Vm = mo[..., 0, :], mo[..., 1, :]
+        else:
+            r = None if D is None else np.matmul(D[..., None, 3:], self._TXt)[..., 0, :]
+            Vm = None if Dd is None else np.matmul(Dd[..., None, :3], self._TXt)[..., 0, :]
+        if Vm is not None:
+            V -= Vm
+        Tm = None
+        if r is not None:
+            rows = T_LsdLs_entries(r[..., 0], r[..., 1], r[..., 2], linearised=not self.exact_rotation)
+            Tm = np.empty(r.shape + (3,))  # Ls -> Lsd
+            for i in range(3):
+                for j in range(3):
+                    Tm[..., i, j] = rows[i][j]
+            V = np.einsum("...ij,...j->...i", Tm, V)
+        x, y, z = V[..., 0], V[..., 1], V[..., 2]
+        beta, theta = wind_angles_xyz(x, y, z)
+        C = self.coeffs(beta, theta)
+        q = x * x
+        q += y * y
+        q += z * z
+        f = C * q[..., None]
+        f *= self._qBd  # in Lsd (or Ls)
+        # back to X, both triplets (rows of g): g T_LsdLs = (T_LsLsd g^T)^T, then @ T_LsX = (T_XLs ...)^T
+        g = f.reshape(f.shape[:-1] + (2, 3))
+        if Tm is not None:
+            g = np.matmul(g, Tm)
+        return np.matmul(g, self._TX).reshape(f.shape)
+
 
 #: samples (element x time step) per internal block of forces_3d
 _BLOCK = 8192
-
-
-def _forces_block(coeffs, T, U, Bd, rho, a, D, Dd, exact_rotation):
-    """eqs. 22-27, 30-31, 34-35/52-54 for (rows, E) samples; returns (rows, E, 6) f_ad in Gw."""
-    V = a.copy()
-    V[..., 0] += U
-    if Dd is not None:
-        V -= Dd[..., :3]
-    V_Ls = _einsum("eij,...ej->...ei", T, V)
-    Tm = None
-    if D is not None:
-        r_Ls = _einsum("eij,...ej->...ei", T, D[..., 3:])
-        Tm = T_LsdLs(r_Ls, linearised=not exact_rotation)  # Ls -> Lsd
-        V_Ls = np.einsum("...ij,...j->...i", Tm, V_Ls)
-    beta, theta = wind_angles(V_Ls)
-    C = coeffs(beta, theta)
-    q = 0.5 * rho * (V_Ls[..., 0] ** 2 + V_Ls[..., 1] ** 2 + V_Ls[..., 2] ** 2)
-    f = q[..., None] * Bd * C  # in Lsd (or Ls)
-    if Tm is not None:
-        f = _apply6(np.swapaxes(Tm, -1, -2), f)  # Lsd -> Ls
-    return _apply6(np.swapaxes(T, -1, -2), f)  # Ls -> Gw

@@ -32,12 +32,14 @@ __all__ = [
     "T_LsLw_partials",
     "T_LwGw",
     "T_LsdLs",
+    "T_LsdLs_entries",
     "T_LsLnw",
     "block6",
     "element_frames",
     "girder_frames",
     "mean_angles",
     "wind_angles",
+    "wind_angles_xyz",
     "lnw_from_wind",
     "lnw_frame",
     "lnw_scalars",
@@ -268,14 +270,21 @@ def wind_angles(U_Ls) -> tuple[np.ndarray, np.ndarray]:
     Raises ``ValueError`` when the xy-projection vanishes (theta = +-90 deg: beta undefined).
     """
     V = as_float("U_Ls", U_Ls, shape_tail=(3,))
-    h = np.hypot(V[..., 0], V[..., 1])
-    nrm = np.linalg.norm(V, axis=-1)
-    if np.any(h <= 1e-12 * np.maximum(nrm, 1e-300)):
+    return wind_angles_xyz(V[..., 0], V[..., 1], V[..., 2])
+
+
+def wind_angles_xyz(x: np.ndarray, y: np.ndarray, z: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`wind_angles` of the components ``x, y, z`` (same shapes, finite, in Ls) given separately (no
+    input conversion: for inner loops that hold the components already); same results and error."""
+    h = np.hypot(x, y)
+    if (h <= 1e-12 * np.maximum(np.sqrt(h * h + z * z), 1e-300)).any():
         raise ValueError("U_Ls: wind (anti)parallel to the element z axis (theta = +-90 deg): yaw undefined")
-    beta = np.arctan2(-V[..., 0], V[..., 1])
-    beta = np.where(beta <= -np.pi, np.pi, beta)
-    theta = np.arctan2(V[..., 2], h)
-    return beta, theta
+    beta = np.arctan2(-x, y)
+    if np.ndim(beta):
+        beta[beta <= -np.pi] = np.pi
+    elif beta <= -np.pi:
+        beta = np.float64(np.pi)
+    return beta, np.arctan2(z, h)
 
 
 def mean_angles(T_LsGw_) -> tuple[np.ndarray, np.ndarray]:
@@ -319,16 +328,30 @@ def T_LsdLs(delta_r, linearised: bool = False) -> np.ndarray:
     ``(R_X(rx) R_Y(ry) R_Z(rz))^T`` (eq. 28) or its linearisation ``I - [delta_r]x`` (eq. 29). (..., 3, 3).
     """
     r = as_float("delta_r", delta_r, shape_tail=(3,))
+    rows = T_LsdLs_entries(r[..., 0], r[..., 1], r[..., 2], linearised)
+    out = np.empty(r.shape[:-1] + (3, 3))
+    for i in range(3):
+        for j in range(3):
+            out[..., i, j] = rows[i][j]
+    return out
+
+
+def T_LsdLs_entries(rx: np.ndarray, ry: np.ndarray, rz: np.ndarray, linearised: bool = False) -> tuple:
+    """The entries of :func:`T_LsdLs` as nested rows ``E[i][j]`` (arrays shaped like ``rx``, or the float
+    constants 0 and 1 of the linearisation), from the rotation components given separately (eqs. 28-29).
+
+    Closed form of ``(R_X(rx) R_Y(ry) R_Z(rz))^T`` (eqs. 7-9): with c_, s_ the cosines and sines,
+    ``R = [[cy cz, -cy sz, sy], [sx sy cz + cx sz, cx cz - sx sy sz, -sx cy],
+    [sx sz - cx sy cz, sx cz + cx sy sz, cx cy]]``.
+    """
     if linearised:
-        out = np.broadcast_to(np.eye(3), r.shape[:-1] + (3, 3)).copy()
-        out[..., 0, 1] = r[..., 2]
-        out[..., 0, 2] = -r[..., 1]
-        out[..., 1, 0] = -r[..., 2]
-        out[..., 1, 2] = r[..., 0]
-        out[..., 2, 0] = r[..., 1]
-        out[..., 2, 1] = -r[..., 0]
-        return out
-    return np.swapaxes(R_X(r[..., 0]) @ R_Y(r[..., 1]) @ R_Z(r[..., 2]), -1, -2)
+        return ((1.0, rz, -ry), (-rz, 1.0, rx), (ry, -rx, 1.0))
+    cx, sx, cy, sy, cz, sz = np.cos(rx), np.sin(rx), np.cos(ry), np.sin(ry), np.cos(rz), np.sin(rz)
+    sxsy, cxsy = sx * sy, cx * sy
+    R = ((cy * cz, -cy * sz, sy),
+         (sxsy * cz + cx * sz, cx * cz - sxsy * sz, -sx * cy),
+         (sx * sz - cxsy * cz, sx * cz + cxsy * sz, cx * cy))
+    return tuple(tuple(R[j][i] for j in range(3)) for i in range(3))
 
 
 def wind_vector_Ls(beta, theta, U=1.0) -> np.ndarray:

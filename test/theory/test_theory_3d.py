@@ -141,6 +141,33 @@ def test_aeroelastic_matrices_are_jacobians_in_Gs():
     assert_close_rel(-jacobian(lambda v: F_Gs(v, True), np.zeros(6), 1e-3), Cae[0], 1e-6, "C_AE")
 
 
+def test_forces_in_another_frame_equal_the_rotated_Gw_forces():
+    """Forces3D with T_GwX (motion in and forces out in X, e.g. the twin's Gs) equals the Gw computation with
+    the motion rotated to Gw and the forces rotated back (eq. 4 block form), to round-off."""
+    from skewwind_ros.theory.forces_3d import Forces3D
+
+    tab = random_table(5)
+    rng = np.random.default_rng(4)
+    T = th.T_LsLw(rng.uniform(-np.pi, np.pi, 6), rng.uniform(-0.3, 0.3, 6))
+    TX = th.T_GwGs(rng.uniform(-np.pi, np.pi, 6), rng.uniform(-0.1, 0.1, 6))  # Gs -> Gw per element
+    Uv = rng.uniform(10, 40, 6)
+    T6, T6t = th.block6(TX), np.swapaxes(th.block6(TX), -1, -2)
+    for exact in (True, False):
+        fx = Forces3D(tab, T, Uv, B, exact_rotation=exact, T_GwX=TX)
+        fw = Forces3D(tab, T, Uv, B, exact_rotation=exact)
+        a = rng.normal(size=(3, 6, 3)) * 3
+        D = rng.normal(size=(3, 6, 6)) * 0.01
+        Dd = rng.normal(size=(3, 6, 6)) * 0.5
+        ref = np.einsum("eij,tej->tei", T6t, fw(a, np.einsum("eij,tej->tei", T6, D),
+                                                 np.einsum("eij,tej->tei", T6, Dd)))
+        assert_close_rel(fx(a, D, Dd), ref, 1e-12)
+        assert_close_rel(fx(a, Delta_Gw=D), np.einsum("eij,tej->tei", T6t, fw(
+            a, Delta_Gw=np.einsum("eij,tej->tei", T6, D))), 1e-12)
+        assert_close_rel(fx.mean, np.einsum("eij,ej->ei", T6t, fw.mean), 1e-12)
+    with pytest.raises(ValueError, match="T_GwX"):
+        Forces3D(tab, T, Uv, B, T_GwX=TX[:3])
+
+
 def test_prepared_forces_equal_forces_3d_and_check_fixed_inputs_once():
     """Forces3D (the time-stepping form) gives forces_3d's numbers bit for bit, call after call, and checks
     its fixed inputs at construction."""

@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 from skewwind_ros import theory as th
+from skewwind_ros.theory.frames import wind_angles_xyz
 
 ang = st.floats(-np.pi, np.pi, allow_nan=False)
 incl = st.floats(-1.3, 1.3, allow_nan=False)
@@ -168,3 +169,23 @@ def test_lnw_frame_axes(b, t):
 def test_lnw_frame_reduces_to_Gw_at_normal_wind():
     uyz, th_yz, S, T = th.lnw_frame(0.0, 0.0)
     assert np.allclose(T.T @ th.T_LsLw(0.0, 0.0), np.eye(3))
+
+
+def test_T_LsdLs_closed_form_equals_the_product_of_eqs_7_to_9():
+    """T_LsdLs's closed form (T_LsdLs_entries) is (R_X R_Y R_Z)^T of the elemental rotations (eq. 28), for
+    small and large angles; the linearised entries are I - [r]x (eq. 29); wind_angles_xyz = wind_angles."""
+    rng = np.random.default_rng(7)
+    r = np.concatenate([rng.normal(size=(50, 3)) * 0.01, rng.uniform(-np.pi, np.pi, (50, 3))])
+    ref = np.swapaxes(th.R_X(r[:, 0]) @ th.R_Y(r[:, 1]) @ th.R_Z(r[:, 2]), -1, -2)
+    assert np.abs(th.T_LsdLs(r) - ref).max() < 1e-15 * 8
+    skew = np.zeros((r.shape[0], 3, 3))
+    skew[:, 0, 1], skew[:, 0, 2], skew[:, 1, 2] = -r[:, 2], r[:, 1], -r[:, 0]
+    skew -= np.swapaxes(skew, 1, 2)
+    assert np.array_equal(th.T_LsdLs(r, linearised=True), np.eye(3) - skew)
+    V = rng.normal(size=(40, 3))
+    b, t = th.wind_angles(V)
+    b2, t2 = wind_angles_xyz(V[:, 0], V[:, 1], V[:, 2])
+    assert np.array_equal(b, b2) and np.array_equal(t, t2)
+    assert th.wind_angles([1.0, -1.0, 0.0])[0] == pytest.approx(-3 * np.pi / 4)
+    with pytest.raises(ValueError, match="yaw undefined"):
+        wind_angles_xyz(np.zeros(2), np.zeros(2), np.ones(2))
