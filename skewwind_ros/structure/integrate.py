@@ -168,8 +168,10 @@ class ModalIntegrator:
                 self._Gp, self._Gn = None, np.ascontiguousarray(G0)
             else:
                 self._Gp, self._Gn = np.ascontiguousarray(G0 - G1), np.ascontiguousarray(G1)
-                self._G2 = np.ascontiguousarray(np.hstack([self._Gn, self._Gp]))  # one product per step
-                self._u = np.zeros(2 * self.nm)
+            # one product per step: [Ad | Gn | Gp] @ [x; Q_new; Q_prev] (ZOH: [Ad | Gn] @ [x; Q])
+            self._AG = np.ascontiguousarray(np.hstack([Ad, self._Gn] + ([] if self._Gp is None
+                                                                           else [self._Gp])))
+            self._z = np.zeros(self._AG.shape[1])
         else:
             A, B = newmark_map(self.K, self.C, self.dt)
             self._Ad, self._Gn, self._Gp = np.ascontiguousarray(A), np.ascontiguousarray(B), None
@@ -254,13 +256,15 @@ class ModalIntegrator:
         if not np.isfinite(fm.sum()):  # NaN/inf anywhere propagates into the sum
             raise ValueError(f"force: contains NaN/inf at step t = {self.t + self.dt:.6g} s")
         nm = self.nm
-        x = self._Ad @ self._x
-        if self._Gp is not None:  # FOH: [Gn Gp] @ [Q_new; Q_prev]
-            u = self._u
-            u[:nm] = fm
-            u[nm:] = self._f_prev
-            x += self._G2 @ u
+        if self.method == "exact":
+            z = self._z
+            z[:2 * nm] = self._x
+            z[2 * nm:3 * nm] = fm
+            if self._Gp is not None:
+                z[3 * nm:] = self._f_prev
+            x = self._AG @ z
         else:
+            x = self._Ad @ self._x
             x += self._Gn @ fm
         self._x = x
         self._f_prev = fm
@@ -282,22 +286,29 @@ class ModalIntegrator:
         if F.ndim != 2:
             raise ValueError(f"forces: expected a time axis first, got modal shape {F.shape}")
         n_t, nm = F.shape
-        X = np.empty((n_t, self._x.size))
         Ad, Gn, Gp = self._Ad, self._Gn, self._Gp
-        GnF = F @ Gn.T
+        # the load terms of every step in one product: [Q_k, Q_(k-1)] @ [Gn | Gp]^T (ZOH/Newmark: Q_k @ Gn^T)
         if Gp is not None:
-            GpF = np.vstack([self._f_prev[None], F[:-1]]) @ Gp.T
-            GnF += GpF
-        x = self._x
-        for k in range(n_t):
-            x = Ad @ x + GnF[k]
-            X[k] = x
-        self._x = x.copy()
+            FF = np.empty((n_t, 2 * nm))
+            FF[:, :nm] = F
+            FF[0, nm:] = self._f_prev
+            FF[1:, nm:] = F[:-1]
+            X = FF @ np.hstack([Gn, Gp]).T
+        else:
+            X = F @ Gn.T
+        # the state recursion x_k = Ad x_(k-1) + g_k in place: row k of X holds g_k, then x_k
+        tmp = np.empty(self._x.size)
+        np.matmul(Ad, self._x, out=tmp)
+        X[0] += tmp
+        for k in range(1, n_t):
+            np.matmul(Ad, X[k - 1], out=tmp)
+            X[k] += tmp
+        self._x = X[-1].copy()
         self._f_prev = F[-1].copy()
         t = self.t + self.dt * np.arange(1, n_t + 1)
         self.t = float(t[-1])
         q, qd = X[:, :nm], X[:, nm:2 * nm]
-        qdd = X[:, 2 * nm:] if self.method == "newmark" else F - qd @ self.C.T - q @ self.K.T
+        qdd = X[:, 2 * nm:] if self.method == "newmark" else F - X[:, :2 * nm] @ self._KC.T
         self._qdd = qdd[-1].copy()
         return ModalState(t, q, qd, qdd)
 

@@ -68,7 +68,8 @@ class SensorSet:
         S = self.S if frame == "sensor" else self.S_Gs
         if frame not in ("sensor", "Gs"):
             raise ValueError(f"frame must be 'sensor' or 'Gs', got {frame!r}")
-        return np.einsum("sai,...i->...sa", S, np.asarray(q))
+        q = np.asarray(q)
+        return (q @ S.reshape(-1, S.shape[-1]).T).reshape(q.shape[:-1] + S.shape[:2])  # one GEMM
 
     def outputs(self, state) -> dict[str, np.ndarray]:
         """Per-sensor outputs of a ModalState: accelerometers -> acceleration, GNSS/displacement ->

@@ -118,7 +118,8 @@ class LoadStage:
     * linear: ``f = P a`` (buffeting only, eq. 51 rotated to Gs). The self-excited part is in K_AE/C_AE of the
       :class:`StructureStage`; this stage never adds it.
     * nonlinear: ``f = T_GsGw f_b,Gw(a, Delta, Delta_dot)`` (eqs. 52-54, buffeting = total - mean), with the
-      element motion given (the structure's motion of the previous step).
+      element motion given (the structure's motion of the previous step); the Gs <-> Gw rotations are
+      chained into ``theory.Forces3D`` (its ``T_GwX``).
 
     The per-element matrices are evaluated at the mean wind carried by the table (columns U, beta, theta)
     and cached until it changes.
@@ -147,18 +148,26 @@ class LoadStage:
         ae = self._update(W[0, :, 3:6])
         a = W[..., :3]
         if not self.nonlinear:
-            return np.einsum("eac,tec->tea", ae.P, a)
+            if getattr(self, "_Pt_key", None) is not self.aero:
+                self._Pt, self._Pt_key = np.ascontiguousarray(np.swapaxes(ae.P, 1, 2)), self.aero  # (E, 3, 6)
+            # f[t, e] = P[e] a[t, e]: one (n x 3) @ (3 x 6) product per element (batched matmul)
+            f = np.empty(a.shape[:-1] + (6,))
+            np.matmul(np.swapaxes(a, 0, 1), self._Pt, out=np.swapaxes(f, 0, 1))
+            return f
         m = np.zeros((self.layout.n_elements, 12)) if motion is None else motion
-        if getattr(self, "_T6_key", None) is not self.aero:
-            # once per mean wind: Gs -> Gw block matrices, and per section group the force model with its
-            # frames, speeds and widths checked and its mean force (eq. 39) computed
-            self._T6, self._T6_key = block6(ae.T_GwGs), self.aero
-            self._f3d = [(Forces3D(c, ae.T_LsGw[idx], ae.U[idx], ae.B[idx]), idx)
+        if getattr(self, "_f3d_key", None) is not self.aero:
+            # once per mean wind, per section group: the force model with its frames, speeds and widths
+            # checked, its mean force (eq. 39) computed, and the motion and the forces in Gs (T_GwX = T_GwGs:
+            # the Gs <-> Gw rotation chained into the element frames once)
+            self._f3d_key = self.aero
+            self._f3d = [(Forces3D(c, ae.T_LsGw[idx], ae.U[idx], ae.B[idx], T_GwX=ae.T_GwGs[idx]),
+                          slice(None) if len(idx) == self.layout.n_elements and np.array_equal(
+                              idx, np.arange(len(idx))) else idx)
                          for c, idx in zip(ae.coeffs, ae.groups)]
-        T6 = self._T6
-        D = np.einsum("eij,ej->ei", T6, m[:, :6])
-        Dd = np.einsum("eij,ej->ei", T6, m[:, 6:])
+        D, Dd = m[:, :6], m[:, 6:]
+        if len(self._f3d) == 1 and isinstance(self._f3d[0][1], slice):  # one section: no gather/scatter
+            return self._f3d[0][0](a, Delta_Gw=D, Delta_dot_Gw=Dd)
         f = np.empty(a.shape[:-1] + (6,))
         for f3d, idx in self._f3d:
             f[:, idx] = f3d(a[:, idx], Delta_Gw=D[idx], Delta_dot_Gw=Dd[idx])
-        return np.einsum("eji,tej->tei", T6, f)  # Gw -> Gs
+        return f

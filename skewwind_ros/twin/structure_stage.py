@@ -109,6 +109,8 @@ class StructureStage:
         sens = [s for s in layout.bridge.sensors if s.id in ids]
         self.sset = SensorSet(self.modal, sens)
         self.phi_mid = np.ascontiguousarray(self.modal.phi_mid)  # (E, 6, nm)
+        self._phi_mid2 = self.phi_mid.reshape(-1, self.n_modes)  # (6E, nm): the motion in one product
+        self._qq = np.empty((self.n_modes, 2))                    # [q, q'] of the motion's step
         self.phi_nodes = self.modal.phi                          # (N, 6, nm)
         self.mean_disp = self.sset.response(self.q_mean, frame="Gs")  # (S, 3)
 
@@ -123,14 +125,20 @@ class StructureStage:
     def step(self, F: np.ndarray) -> StepOutputs | None:
         """Integrate a block of loads ``F`` (n, E, 6); None if the state became non-finite."""
         st = self.integ.run(F) if F.shape[0] > 1 else self.integ.step(F[0])
-        q = np.atleast_2d(st.q)
-        qd = np.atleast_2d(st.qd)
-        qdd = np.atleast_2d(st.qdd)
-        if not (np.all(np.isfinite(q)) and np.all(np.isfinite(qd)) and np.all(np.isfinite(qdd))):
+        q, qd, qdd = st.q, st.qd, st.qdd
+        if q.ndim == 1:
+            q, qd, qdd = q[None], qd[None], qdd[None]
+        # finite state: one sum first (NaN/inf propagate into it), the exact test only if that is not finite
+        if not np.isfinite(q.sum() + qd.sum() + qdd.sum()) and not (
+                np.isfinite(q).all() and np.isfinite(qd).all() and np.isfinite(qdd).all()):
             return None
         nodes = _Lazy(self.phi_nodes, q)
         acc_g = self.sset.response(qdd, frame="Gs")
         acc_l = self.sset.response(qdd, frame="sensor")
         dis = self.sset.response(q, frame="Gs") + self.mean_disp
-        motion = np.concatenate([self.phi_mid @ q[-1], self.phi_mid @ qd[-1]], axis=-1)
+        qq = self._qq
+        qq[:, 0] = q[-1]
+        qq[:, 1] = qd[-1]
+        # element-midpoint displacement and velocity at the last step: (6E, 2) -> (E, [6 disp, 6 vel])
+        motion = (self._phi_mid2 @ qq).reshape(-1, 6, 2).transpose(0, 2, 1).reshape(-1, 12)
         return StepOutputs(nodes, np.concatenate([acc_g, dis], -1), acc_l, motion)
