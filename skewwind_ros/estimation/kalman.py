@@ -37,11 +37,23 @@ from scipy.stats import chi2
 from skewwind_ros.estimation.model import EstimatorModel, check_detectability
 
 __all__ = ["SteadyStateGain", "steady_state_gain", "solve_gain", "SteadyStateFilter", "FilterResult",
-           "CovarianceFilter", "fit_load_scale", "nis_band", "WARN_TAU_S"]
+           "CovarianceFilter", "fit_load_scale", "nis_band", "prior_update", "START_UP_S", "NIS_TOLERANCE",
+           "WARN_TAU_S"]
 
 #: Patterns of present channels that get their own Riccati solution in a batch (the most frequent ones);
 #: the rarer ones use the zero-innovation gain (SteadyStateFilter._zero_innovation_gain).
 MAX_EXACT_PATTERNS = 4
+#: Start-up of the warm-started steady-state filter and smoother [s], measured (docs/estimation.md,
+#: "Start-up of the batch filter"): on the default bridge at 20 Hz (twin data, 145 girder nodes) the RMS
+#: error / stated sigma from here to 100 s is within the largest of the stationary 5 s windows'; before,
+#: the steady-state gain's non-normal error dynamics still amplify the warm start's error (up to 37 stated
+#: sigma in the first second, lateral). From x = 0 (the old start) up to 816 sigma, and 100 s were needed.
+START_UP_S = 35.0
+#: Model error tolerated by the innovation tests: NIS per degree of freedom outside
+#: ``[1 / (1 + tol), 1 + tol]`` (besides a chi-square band) means the model and the data disagree; on the
+#: twin's own data the default bridge's model gives 1.16-1.17 (docs/estimation.md, "Consistency"), a wrong
+#: sign several.
+NIS_TOLERANCE = 0.5
 #: Time constant [s] beyond which an unseen (stable) state direction is reported by the detectability test.
 WARN_TAU_S = 60.0
 
@@ -101,6 +113,51 @@ def solve_gain(model: EstimatorModel, keep: Sequence[int], progress=None) -> Ste
     if progress is not None:
         progress(f"Riccati equation ({model.n} states, {len(keep)} channels)")
     return steady_state_gain(model, keep)
+
+
+def prior_update(model: EstimatorModel, y: np.ndarray, channels: np.ndarray,
+                 P0: np.ndarray | None = None) -> tuple[np.ndarray, float, float] | None:
+    """The warm start of a cold filter: the stationary prior (mean 0, covariance ``P0``) updated with one
+    sample, ``x = P0 H^T (H P0 H^T + R)^-1 y`` of the channels ``channels`` (the present ones).
+
+    What the time-varying Kalman filter started from the stationary prior gives at its first sample
+    (:class:`CovarianceFilter`): the steady-state gain is made for an error of the steady-state size, and
+    started at ``x = 0`` (an error of the stationary size) its error dynamics ``(I - K H) Phi``, far from
+    normal on the default bridge at 20 Hz (the closely spaced pontoon modes), grow it about 100-fold in the
+    first 2.5 s before it decays (docs/estimation.md, "Start-up and resets"). One home for the batch filter
+    (:meth:`SteadyStateFilter.filter`) and the streaming one (``StreamingEstimator``).
+
+    Parameters
+    ----------
+    model : EstimatorModel
+    y : (c,) array
+        One sample of the channels ``channels`` (model units: m/s^2, m), record or running mean removed.
+    channels : (c,) int array
+        Indices into the model's channels (present and live at that sample).
+    P0 : (n, n) array, optional
+        The stationary covariance (default ``model.prior_covariance()``).
+
+    Returns
+    -------
+    ``(x (n,), nis, logdet_S)`` (the normalised innovation squared of ``y`` against the prior and
+    ``log det (H P0 H^T + R)``), or None when the model has no stationary covariance (random-walk loads,
+    beyond flutter): then a caller starts from zero.
+    """
+    if P0 is None:
+        try:
+            P0 = model.prior_covariance()
+        except ValueError:
+            return None
+    idx = np.asarray(channels, int)
+    if idx.size == 0:
+        return np.zeros(model.n), 0.0, 0.0
+    H = model.H[idx]
+    PHt = P0 @ H.T
+    S = H @ PHt + np.diag(model.R[idx])
+    yk = np.asarray(y, float).reshape(idx.size)
+    c, low = sla.cho_factor(S)
+    w = sla.cho_solve((c, low), yk)
+    return PHt @ w, float(yk @ w), float(2.0 * np.log(np.abs(np.diag(c))).sum())
 
 
 def nis_band(dof: int, confidence: float = 0.99) -> tuple[float, float]:
@@ -164,8 +221,15 @@ class SteadyStateFilter:
         return self.gain.warnings
 
     # ------------------------------------------------------------------ filter
-    def filter(self, y: np.ndarray, x0: np.ndarray | None = None) -> FilterResult:
+    def filter(self, y: np.ndarray, x0: np.ndarray | None = None, warm_start: bool = True) -> FilterResult:
         """Filter ``y (n_t, len(keep))`` (columns = the kept channels; NaN = missing).
+
+        The first state is the stationary prior updated with the first sample (:func:`prior_update`, the
+        streaming filter's warm start) unless ``x0`` is given (the state before the first sample) or
+        ``warm_start`` is False (``x0 = 0``, the earlier start: an error of the stationary size that the
+        steady-state gain's non-normal error dynamics amplify before they decay); the first innovation is
+        then scored against the prior (``H P0 H^T + R``). A model without a stationary covariance
+        (random-walk loads) starts from ``x0 = 0``.
 
         Cost per step: one ``n x n`` matrix-vector product (``F x``); ``K y`` and the innovations are
         computed for all steps at once.
@@ -192,10 +256,21 @@ class SteadyStateFilter:
             rows = inv == j
             X[rows] = y[rows][:, p] @ g.K.T
             Fs.append(g.F)
-        x = np.zeros(n) if x0 is None else np.asarray(x0, float)
-        X[0] += Fs[inv[0]] @ x
+        warm = None
+        if x0 is None and warm_start and n_t:
+            warm = prior_update(self.model, y[0, present[0]], self.keep[present[0]])
+        if warm is not None:
+            X[0] = warm[0]
+        else:
+            x = np.zeros(n) if x0 is None else np.asarray(x0, float)
+            X[0] += Fs[inv[0]] @ x
         _recursion(Fs if len(Fs) > 1 else Fs[0], inv, X, 1, n_t)
-        return self._innovations(y, X, present, pat, inv, x0)
+        res = self._innovations(y, X, present, pat, inv, x0)
+        if warm is not None:  # the first innovation is y[0] against the prior, not the steady state
+            g = self._pattern_gains[int(inv[0])]
+            res.loglik += 0.5 * (res.nis[0] + g.logdet_S) - 0.5 * (warm[1] + warm[2])
+            res.nis[0] = warm[1]
+        return res
 
     def _zero_innovation_gain(self, present: np.ndarray) -> SteadyStateGain:
         """The gain of all kept channels with a zero innovation where a channel is missing (the prediction
@@ -241,10 +316,10 @@ class SteadyStateFilter:
             self._J = (np.ascontiguousarray(J), 0.5 * (Ps + Ps.T))
         return self._J
 
-    def smooth(self, y: np.ndarray) -> FilterResult:
-        """Filter, then the steady-state RTS pass backwards; returns the smoothed states (innovations and
-        likelihood of the filter). Memory: two ``n_t x n`` arrays."""
-        res = self.filter(y)
+    def smooth(self, y: np.ndarray, warm_start: bool = True) -> FilterResult:
+        """Filter (:meth:`filter`, its start), then the steady-state RTS pass backwards; returns the smoothed
+        states (innovations and likelihood of the filter). Memory: two ``n_t x n`` arrays."""
+        res = self.filter(y, warm_start=warm_start)
         J, _ = self.smoother_gain
         Phi, _ = self.model.discrete
         X = res.x

@@ -38,7 +38,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from skewwind_ros.estimation.kalman import SteadyStateFilter, nis_band
+from skewwind_ros.estimation.kalman import NIS_TOLERANCE, SteadyStateFilter, nis_band, prior_update
 from skewwind_ros.estimation.model import EstimatorModel
 
 __all__ = ["StreamingEstimator", "StepStatus"]
@@ -90,7 +90,8 @@ class StreamingEstimator:
 
     def __init__(self, model: EstimatorModel, dead_after: int = 100, nis_window: int = 1200,
                  confidence: float = 0.999, mean_tau_s: float = 600.0, gate=None, bound_k: float = 50.0,
-                 kf: SteadyStateFilter | None = None, nis_tolerance: float = 0.5, request_gain=None):
+                 kf: SteadyStateFilter | None = None, nis_tolerance: float = NIS_TOLERANCE,
+                 request_gain=None):
         self.dead_after, self.nis_window = int(dead_after), int(nis_window)
         self.confidence, self.nis_tolerance = float(confidence), float(nis_tolerance)
         self.mean_tau_s, self.bound_k = float(mean_tau_s), float(bound_k)
@@ -188,15 +189,12 @@ class StreamingEstimator:
         return x, st
 
     def _warm_start(self, y: np.ndarray, live: np.ndarray) -> np.ndarray:
-        """The state of a cold start: the stationary prior (mean 0, covariance ``P0``) updated with the live
+        """The state of a cold start: :func:`~skewwind_ros.estimation.kalman.prior_update` of the live
         channels present in ``y`` (module docstring); zero without a stationary covariance."""
         idx = np.flatnonzero(live & np.isfinite(y))
-        if self._P0 is None or idx.size == 0:
+        if self._P0 is None:
             return np.zeros(self.model.n)
-        H = self.model.H[idx]
-        PHt = self._P0 @ H.T
-        S = H @ PHt + np.diag(self.model.R[idx])
-        return PHt @ np.linalg.solve(S, y[idx])
+        return prior_update(self.model, y[idx], idx, self._P0)[0]
 
     def _push_nis(self, nis: float, dof: int) -> None:
         self._nis.append((nis, dof))

@@ -10,6 +10,7 @@ import pytest
 
 from skewwind_ros.estimation import SteadyStateFilter, make_sensor, score_channels
 from skewwind_ros.estimation.build import base_load_model, model_factory
+from skewwind_ros.estimation.kalman import START_UP_S
 from skewwind_ros.estimation.model import twin_parts
 from skewwind_ros.twin import Twin, load_twin_config
 from skewwind_ros.twin.wind_stage import storm_of
@@ -67,9 +68,11 @@ def test_girder_node_displacement_lateral_met_vertical_and_torsion_limited_by_th
     truth_L = np.concatenate([np.einsum("nij,tnj->tni", TL, nodes[..., :3]),
                               np.einsum("nij,tnj->tni", TL, nodes[..., 3:])], axis=-1)  # (t, N, 6) Ls
     cut = slice(int(60 / cfg.dt), -int(60 / cfg.dt))  # the filter's start-up and the smoother's end
+    kf0 = SteadyStateFilter(model)
+    _start_up_within_the_stationary_error(kf0, model, y, truth_L, far, cfg.dt)
 
     def scores(m, yy, dof):
-        kf = SteadyStateFilter(m)
+        kf = kf0 if m is model else SteadyStateFilter(m)
         rows = m.node_rows("displacement", "Ls")[far * 6 + dof]
         sd = kf.std(rows, smoothed=True)
         prior = np.sqrt(np.einsum("ij,jk,ik->i", rows, m.prior_covariance(), rows))
@@ -103,6 +106,23 @@ def test_girder_node_displacement_lateral_met_vertical_and_torsion_limited_by_th
     v = q @ model_x.rows(extra, "measured")[:, :nm].T
     sc, _ = scores(model_x, np.concatenate([y, v + rng.normal(0.0, NOISE["displacement"], v.shape)], 1), 2)
     assert np.median(sc["nrmse"]) <= 0.10, np.median(sc["nrmse"])
+
+
+def _start_up_within_the_stationary_error(kf, model, y, truth_L, far, dt):
+    """The warm start (docs/estimation.md, "Start-up of the batch filter"): from START_UP_S on, the RMS
+    error / stated sigma over the rest of the first 100 s (median over the far nodes) is within k, the
+    largest of the 5 s windows' of the stationary part (100 s to the smoother's last 60 s), for the
+    smoothed and the filtered estimate and every DOF. From x = 0 (the old start) it is not: 1.3-1.4 x k in
+    the vertical even after 35 s, and hundreds of stated sigma in the first seconds."""
+    w, i100, i_end = int(round(5 / dt)), int(round(100 / dt)), y.shape[0] - int(round(60 / dt))
+    i_su = int(round(START_UP_S / dt))
+    for res, smoothed in ((kf.smooth(y), True), (kf.filter(y), False)):
+        for dof in (1, 2, 3):
+            rows = model.node_rows("displacement", "Ls")[far * 6 + dof]
+            z2 = ((res.x @ rows.T - truth_L[:, far, dof]) / kf.std(rows, smoothed=smoothed)) ** 2
+            k = max(np.sqrt(np.median(z2[i:i + w].mean(0))) for i in range(i100, i_end - w + 1, w))
+            start = float(np.sqrt(np.median(z2[i_su:i100].mean(0))))
+            assert start <= k, (smoothed, dof, start, k)
 
 
 @pytest.fixture(scope="module")

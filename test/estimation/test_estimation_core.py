@@ -63,6 +63,43 @@ def test_steady_state_gain_is_the_limit_of_the_time_varying_filter(section):
     np.testing.assert_allclose(Xs[-200:], X[-200:], rtol=1e-5, atol=1e-9 * np.abs(X).max())
 
 
+def test_the_batch_filter_starts_warm_like_the_time_varying_filter_from_the_prior(section):
+    """The first filtered state is the stationary prior updated with the first sample: what the full
+    time-varying filter started from the stationary covariance gives there (an independent computation),
+    not ``K y[0]`` (the start from zero, whose error the steady-state gain amplifies before it decays);
+    the first innovation is scored against the prior; ``warm_start=False`` keeps the start from zero."""
+    m = _model(section)
+    kf = SteadyStateFilter(m)
+    rng = np.random.default_rng(3)
+    _X, y = draw_from_model(m, 50, rng)
+    Xc, _D = CovarianceFilter(m).filter(y)
+    res = kf.filter(y)
+    np.testing.assert_allclose(res.x[0], Xc[0], rtol=1e-8, atol=1e-10 * np.abs(Xc[0]).max())
+    S0 = m.H @ m.prior_covariance() @ m.H.T + np.diag(m.R)
+    assert res.nis[0] == pytest.approx(float(y[0] @ np.linalg.solve(S0, y[0])), rel=1e-8)
+    F, K = kf.gain.F, kf.gain.K
+    np.testing.assert_allclose(res.x[1], F @ res.x[0] + K @ y[1], rtol=1e-10, atol=1e-14)
+    np.testing.assert_allclose(kf.smooth(y).x[-1], res.x[-1], rtol=1e-12)  # the smoother from it
+    cold = kf.filter(y, warm_start=False)
+    np.testing.assert_allclose(cold.x[0], K @ y[0], rtol=1e-12, atol=1e-14)
+    # the likelihood: the first sample against the prior, the others against the steady-state S
+    c = len(m.channels) * np.log(2 * np.pi)
+    rest = float(np.sum(res.nis[1:] + kf.gain.logdet_S + c))
+    want = -0.5 * (res.nis[0] + np.linalg.slogdet(S0)[1] + c) - 0.5 * rest
+    assert res.loglik == pytest.approx(want, rel=1e-10)
+    # missing channels at the first sample: the update over the channels present
+    y2 = y.copy()
+    y2[0, 1] = np.nan
+    p = np.isfinite(y2[0])
+    Xc2, _D = CovarianceFilter(m).filter(y2)
+    np.testing.assert_allclose(kf.filter(y2).x[0], Xc2[0], rtol=1e-8, atol=1e-10 * np.abs(Xc2[0]).max())
+    assert p.sum() == len(m.channels) - 1
+    # random-walk loads have no stationary covariance: the start from zero
+    rw = _model(section, load=unknown_input_load_model(flat_load_model(section, 1e4), section))
+    kr = SteadyStateFilter(rw)
+    np.testing.assert_allclose(kr.filter(y).x[0], kr.gain.K @ y[0], rtol=1e-12, atol=1e-14)
+
+
 def test_steady_state_smoother_equals_brute_force_rts_in_the_interior(section):
     m = _model(section)
     kf = SteadyStateFilter(m)
