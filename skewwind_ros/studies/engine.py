@@ -288,8 +288,8 @@ def run_study(spec, store: Store, *, serial: bool = False, scheduler: str | None
     # lazy: 0.5 s import, only for a cluster. distributed before the config.set: its defaults must be in
     # dask's config already, or leaving the set removes the whole "distributed" section it inserted (the
     # next cluster of the process failed with KeyError 'comm')
-    import dask
-    import distributed  # noqa: F401
+    import dask  # lazy: see above
+    import distributed  # noqa: F401  # lazy: see above
 
     with dask.config.set(QUIET_DASK):
         return _run_cluster(spec, store, todo, skipped, payload, write, t0, scheduler, n_workers,
