@@ -32,6 +32,7 @@ def files(tmp_path):
     study = "study: {n_modes: 2, flutter: false}\ngrid: {bridge: [section_2dof], U_mps: [20.0]%s}\n"
     (tmp_path / "st_empty.yaml").write_text(study % ", I_u: []")
     (tmp_path / "st_ok.yaml").write_text(study % "")
+    (tmp_path / "st_nonlin.yaml").write_text(study % ", aero: [nonlinear]")
     sector = "{direction_deg: 0.0, width_deg: 90.0, probability: 1.0, k: 2.0, A_mps: 10.0}"
     clim = f"climate: {{sectors: [{sector}]}}\n"
     (tmp_path / "st_clim.yaml").write_text(study % ", direction_deg: [200.0]" + clim)
@@ -107,6 +108,7 @@ CASES = [
     (["estimate", "x", "--bridge", "nosuch"], "unknown bridge 'nosuch'"),
     (["study", "run", "{d}/st_empty.yaml"], "grid: the study has no cases (an empty axis)"),
     (["study", "run", "{d}/st_clim.yaml"], "direction outside the climate"),
+    (["study", "run", "{d}/st_nonlin.yaml"], "the frequency-domain response is linear by definition"),
     (["study", "run", "{d}/st_ok.yaml", "--store", "{d}/ok.store", "--scheduler", "tcp://127.0.0.1:9",
       "--connect-timeout-s", "1"],
      "cannot reach the Dask scheduler tcp://127.0.0.1:9"),

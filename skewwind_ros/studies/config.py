@@ -24,6 +24,10 @@ keys with a did-you-mean, types, bounds; units in the key names and below)::
       approach: [3d, 2d]        # 3d: skew-wind theory (eqs. 51, 59-64); 2d: 2D+1D normal projection (sec. 4)
       domain: [fd]              # fd: frequency domain (studies/model.py); td: a time-domain run of the
                                 #   in-process twin (twin/pipeline.py) of the same case as well
+      aero: [linear, nonlinear] # optional, TD cases only: the twin's self-excited and buffeting forces
+                                #   linear (K_AE/C_AE) or non-linear (per-step feedback), an axis of the TD
+                                #   cases (without it study.td_aero applies to all). FD is linear by
+                                #   definition: with domain fd only [linear] is accepted
     events: storms.csv          # optional instead of grid U/direction/I_u: one case per row, columns U_mps,
                                 #   direction_deg, I_u (bridge and approach still from grid)
     turbulence:                 # spectra and coherence shared by all cases
@@ -36,7 +40,8 @@ keys with a did-you-mean, types, bounds; units in the key names and below)::
 Only ``study``, ``grid``, ``events`` and ``turbulence`` define the cases: their canonical JSON (and the
 events file's bytes) is the **config hash** a store is tied to; ``climate`` and ``longterm`` may change
 without invalidating the stored cases. The ``td_*`` settings and ``grid.domain`` enter the hash only when
-the grid asks for TD cases (a study without them keeps the hash, and the store, it had before they existed).
+the grid asks for TD cases (a study without them keeps the hash, and the store, it had before they existed);
+``grid.aero`` enters it (and a TD case's parameters, hence its key) only when the file gives it.
 """
 
 from __future__ import annotations
@@ -58,6 +63,7 @@ __all__ = ["StudySettings", "GridSettings", "Turbulence", "Case", "StudySpec", "
 
 APPROACHES = ("3d", "2d")
 DOMAINS = ("fd", "td")
+AEROS = ("linear", "nonlinear")
 TD_KEYS = ("td_duration_s", "td_spinup_s", "td_sample_rate_hz", "td_aero")
 
 
@@ -90,6 +96,8 @@ class GridSettings:
                                        f"must be one of {list(APPROACHES)}")
     domain: tuple[str, ...] = option(("fd",), check=lambda a: None if a in DOMAINS else
                                      f"must be one of {list(DOMAINS)}")
+    aero: tuple[str, ...] = option(("linear",), check=lambda a: None if a in AEROS else
+                                   f"must be one of {list(AEROS)}")
 
 
 @dataclass(frozen=True)
@@ -104,8 +112,9 @@ class Turbulence:
 @dataclass(frozen=True)
 class Case:
     """One case: bridge, approach, mean speed U [m/s], direction beta_G [deg], intensity I_u [-], domain
-    (fd / td); ``key`` is a hash of these (the store's key), ``seed`` derived from the study seed and the
-    key. An FD case's parameters (and key) do not name the domain (as before TD cases existed)."""
+    (fd / td), and for a TD case of a grid with an ``aero`` axis its aero (linear / nonlinear; None:
+    ``study.td_aero``); ``key`` is a hash of these (the store's key), ``seed`` derived from the study seed
+    and the key. An FD case's parameters (and key) do not name the domain (as before TD cases existed)."""
 
     bridge: str
     approach: str
@@ -115,12 +124,15 @@ class Case:
     key: str = ""
     seed: int = 0
     domain: str = "fd"
+    aero: str | None = None
 
     def params(self) -> dict:
         p = {"bridge": self.bridge, "approach": self.approach, "U_mps": float(self.U_mps),
              "direction_deg": float(self.direction_deg), "I_u": float(self.I_u)}
         if self.domain != "fd":
             p["domain"] = self.domain
+        if self.aero is not None:
+            p["aero"] = self.aero
         return p
 
 
@@ -208,10 +220,13 @@ def study_from_mapping(data: Any, file: str = "<dict>", base_dir: Path | None = 
     td = "td" in gr.domain
     if not gr.domain:
         raise ConfigError(file, "grid.domain", [], "needs fd, td or both")
+    aero_axis = isinstance(data.get("grid"), dict) and "aero" in data["grid"]
+    _check_aero(gr, st, aero_axis, data, file)
     h = hashlib.sha256()
     keep = {k: v for k, v in asdict(st).items() if k != "name" and (td or k not in TD_KEYS)}
     h.update(json.dumps({"study": keep,
-                         "grid": {k: v for k, v in asdict(gr).items() if td or k != "domain"},
+                         "grid": {k: v for k, v in asdict(gr).items()
+                                  if (td or k != "domain") and (aero_axis or k != "aero")},
                          "turbulence": asdict(tu)}, sort_keys=True).encode())
     if data.get("events") is not None:
         if not isinstance(data["events"], str):
@@ -227,8 +242,12 @@ def study_from_mapping(data: Any, file: str = "<dict>", base_dir: Path | None = 
     if not triples or not gr.bridge or not gr.approach:
         raise ConfigError(file, "grid", why="the study has no cases (an empty axis)")
     seen: dict[str, Case] = {}
-    for dom, br, ap, (U, d, I) in itertools.product(gr.domain, gr.bridge, gr.approach, triples):
-        c = Case(bridge=br, approach=ap, U_mps=float(U), direction_deg=_norm_dir(d), I_u=float(I), domain=dom)
+    variants = [("fd", None)] if "fd" in gr.domain else []
+    if td:
+        variants += [("td", a) for a in gr.aero] if aero_axis else [("td", None)]
+    for (dom, aero), br, ap, (U, d, I) in itertools.product(variants, gr.bridge, gr.approach, triples):
+        c = Case(bridge=br, approach=ap, U_mps=float(U), direction_deg=_norm_dir(d), I_u=float(I), domain=dom,
+                 aero=aero)
         k = _key("case", c.params())
         seen.setdefault(k, replace(c, key=k, seed=case_seed(st.seed, k)))
     cases = tuple(seen.values())
@@ -245,6 +264,30 @@ def study_from_mapping(data: Any, file: str = "<dict>", base_dir: Path | None = 
         climate.direction_weights(sorted({c.direction_deg for c in cases}), file)
     return StudySpec(settings=st, grid=gr, turbulence=tu, cases=cases, flutter=tuple(fl),
                      config_hash=h.hexdigest()[:20], source=file, climate=climate, longterm=lt)
+
+
+def _check_aero(gr: GridSettings, st: StudySettings, aero_axis: bool, data: dict, file: str) -> None:
+    """``grid.aero`` (module docstring): TD cases only, not beside ``study.td_aero``; non-linear TD cases
+    of the 3D approach only (the twin's non-linear loads, twin/load_stage.py)."""
+    nonlin = "nonlinear" in gr.aero if aero_axis else st.td_aero == "nonlinear"
+    if "td" in gr.domain and nonlin and "2d" in gr.approach:
+        raise ConfigError(file, "grid.approach", list(gr.approach), "non-linear TD cases are 3D only (the "
+                          "twin's non-linear time-domain loads are wired for the 3D approach): approach [3d] "
+                          "or linear aero")
+    if not aero_axis:
+        return
+    if not gr.aero:
+        raise ConfigError(file, "grid.aero", [], "needs linear, nonlinear or both (or leave it out)")
+    if "nonlinear" in gr.aero and "fd" in gr.domain:
+        raise ConfigError(file, "grid.aero", list(gr.aero),
+                          "a non-linear FD case: the frequency-domain response is linear by definition (a "
+                          "linear transfer of the turbulence spectra with the linearised K_AE, C_AE, eqs. "
+                          "136-141); non-linear aero needs TD cases: grid.domain: [td]")
+    if "fd" in gr.domain and "td" not in gr.domain:
+        return
+    if isinstance(data.get("study"), dict) and "td_aero" in data["study"]:
+        raise ConfigError(file, "study.td_aero", st.td_aero, "give the TD aero in one place: grid.aero is "
+                          "an axis of the TD cases, study.td_aero the one value of all of them")
 
 
 def load_study(path: str | Path) -> StudySpec:

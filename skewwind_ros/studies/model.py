@@ -20,7 +20,8 @@ largest vertical acceleration std; and the full nodal arrays.
 study's intensities, length scales and Davenport decay (the same coefficient along every separation
 component, so the twin's coherence ``exp(-f sqrt(sum (C d_k)^2) / U)`` is the FD model's
 ``exp(-C f d / U)``), uniform mean wind, seed = the case seed, ``td_sample_rate_hz``, ``td_spinup_s``
-discarded, ``td_duration_s`` analysed, ``td_aero`` linear or non-linear. Stored: the nodal std of the girder
+discarded, ``td_duration_s`` analysed, the case's ``aero`` (grid axis) or ``td_aero``: linear or
+non-linear (the twin's two aero modes, twin/load_stage.py). Stored: the nodal std of the girder
 displacement (from the modal coordinates: no (n, N, 6) record is kept), its **statistical** relative error
 (:func:`skewwind_ros.structure.uncertainty.std_uncertainty`: a record of finite length), the flag where that
 error is only a lower bound, and the same envelope scalars ``sigma_q, err_q, node_q`` (here ``err_q`` is the
@@ -249,7 +250,7 @@ def compute_td_case(payload: dict, case) -> dict:
     raw = {"twin": {"bridge": case.bridge, "sample_rate_hz": float(st["td_sample_rate_hz"]),
                     "duration_s": float(st["td_duration_s"]), "spinup_s": float(st["td_spinup_s"]),
                     "seed": int(case.seed), "n_modes": int(st["n_modes"]),
-                    "aero": {"mode": str(st["td_aero"]), "model": case.approach}},
+                    "aero": {"mode": str(case.aero or st["td_aero"]), "model": case.approach}},
            "wind": {"U": float(case.U_mps), "profile": "uniform", "direction_from_deg": d_from,
                     "inclination_deg": 0.0, "I": [float(case.I_u), r_v * case.I_u, r_w * case.I_u],
                     "L_m": [float(x) for x in turb["length_scale_m"]], "spectrum": "kaimal",
@@ -258,13 +259,21 @@ def compute_td_case(payload: dict, case) -> dict:
     tw = Twin(cfg, with_flutter=False)
     n_total, n0 = cfg.n_steps, cfg.n_spinup
     phi = tw.structure.phi_nodes[:, 1:4, :]  # (N, 3, nm): y, z, rx of the girder nodes
-    q = np.empty((n_total, tw.structure.n_modes))
+    linear = cfg.aero.mode == "linear"
+    q = np.empty((n_total, tw.structure.n_modes)) if linear else None
+    xs = None if linear else np.empty((n_total - n0, phi.shape[0], 3))
     k = 0
     while k < n_total:
         n = min(tw.block, n_total - k)
-        q[k:k + n] = np.atleast_2d(tw.advance(n)[2].nodes.q)
+        nodes = tw.advance(n)[2].nodes
+        if linear:
+            q[k:k + n] = np.atleast_2d(nodes.q)
+        elif k + n > n0:  # non-linear blocks: the twin gives the (n, N, 6) node array itself, no ``q``
+            a = np.asarray(nodes)[:, :, 1:4]
+            xs[max(k, n0) - n0:k + n - n0] = a[max(0, n0 - k):]
         k += n
-    x = np.einsum("nci,ti->tnc", phi, q[n0:])  # (n, N, 3) dynamic response after the spin-up
+    # (n, N, 3) dynamic response after the spin-up
+    x = np.einsum("nci,ti->tnc", phi, q[n0:]) if linear else xs
     std = x.std(axis=0)
     err, lower = std_uncertainty(x, axis=0)
     out = {"std_nodes_yzrx": std, "std_stat_rel_err": err, "std_err_lower_bound": lower,

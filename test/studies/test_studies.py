@@ -404,6 +404,50 @@ def test_bad_td_settings_are_refused_or_recorded(tmp_path):
     assert f["key"].startswith("td3d-") and "Nyquist" in f["error"]
 
 
+def test_nonlinear_aero_axis_of_td_cases_serial_equals_cluster_and_differs_from_linear(tmp_path):
+    """grid.aero: linear and non-linear TD cases of the same parameters (the twin's two aero modes): both
+    run, the non-linear one differs from the linear one, and serial and 2-worker cluster runs are
+    bit-identical (the seed comes from the key)."""
+    pytest.importorskip("distributed")
+    spec = study_from_mapping(small(study={"td_duration_s": 60.0, "td_spinup_s": 20.0},
+                                    grid={"U_mps": [30.0], "direction_deg": [20.0], "domain": ["td"],
+                                          "aero": ["linear", "nonlinear"]}, climate=None))
+    assert sorted(c.aero for c in spec.cases) == ["linear", "nonlinear"]
+    assert len({c.key for c in spec.cases}) == 2 and len({c.seed for c in spec.cases}) == 2
+    ser = Store.open(tmp_path / "serial", spec)
+    s = run_study(spec, ser, serial=True)
+    assert (s.done, s.failed) == (2, 0), ser.failures()
+    dist = Store.open(tmp_path / "dist", spec)
+    d = run_study(spec, dist, n_workers=2, batch_size=1, compute_while_starting=False)
+    assert (d.done, d.failed, d.client_done) == (2, 0, 0)
+    a, b = _arrays(ser), _arrays(dist)
+    assert a.keys() == b.keys()
+    assert all(np.array_equal(a[k][n], b[k][n], equal_nan=True) for k in a for n in a[k])
+    by = {c.aero: a[c.key] for c in spec.cases}
+    lin, non = by["linear"]["std_nodes_yzrx"], by["nonlinear"]["std_nodes_yzrx"]
+    assert np.all(np.isfinite(non)) and non.max() > 0 and not np.array_equal(lin, non)
+    assert np.max(np.abs(non - lin)) > 1e-6 * np.max(np.abs(lin))
+    assert {r["aero"] for r in ser.consolidate()} == {"linear", "nonlinear"}
+
+
+def test_bad_aero_axis_is_refused():
+    with pytest.raises(ConfigError, match=r"grid.aero.*non-linear FD case.*linear by definition"):
+        study_from_mapping(small(grid={"aero": ["linear", "nonlinear"]}))
+    with pytest.raises(ConfigError, match=r"grid.aero.*must be one of \['linear', 'nonlinear'\]"):
+        study_from_mapping(small(grid={"domain": ["td"], "aero": ["quadratic"]}))
+    with pytest.raises(ConfigError, match=r"non-linear TD cases are 3D only"):
+        study_from_mapping(small(grid={"domain": ["td"], "aero": ["nonlinear"], "approach": ["3d", "2d"]}))
+    with pytest.raises(ConfigError, match=r"study.td_aero.*in one place"):
+        study_from_mapping(small(study={"td_aero": "linear"}, grid={"domain": ["td"], "aero": ["linear"]}))
+    # FD cases keep their keys with an aero axis (FD is linear: the axis names TD cases only)
+    fd = study_from_mapping(small(climate=None))
+    both = study_from_mapping(small(grid={"domain": ["fd", "td"], "aero": ["linear"]}, climate=None))
+    assert {c.key for c in fd.cases} < {c.key for c in both.cases}
+    # a TD study without the axis keeps its keys and hash (study.td_aero for all its TD cases)
+    old = study_from_mapping(small(grid={"domain": ["td"]}, climate=None))
+    assert all(c.aero is None and "aero" not in c.params() for c in old.cases)
+
+
 def test_store_batches_no_double_write_old_layout_and_unreadable_shard(tmp_path):
     spec = study_from_mapping(small(climate=None))
     st = Store.open(tmp_path / "s", spec)
