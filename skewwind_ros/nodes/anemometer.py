@@ -72,8 +72,9 @@ class AnemometerNode(TwinNode):
         dur = p["duration_s"]
         self.n_total = (self.cfg.n_steps if dur < 0 else int(round(dur / self.cfg.dt)) if dur > 0 else 0)
         self.stream = qos.stream(self.mode)
-        self.wind = WindStage(self.cfg, self.layout)
-        if self.n_total and self.source == "simulated":  # a finite run: no segment hop made in vain
+        # simulated source: the stream's segment hops made ahead in a thread (none in vain past a finite run)
+        self.wind = WindStage(self.cfg, self.layout, ahead=1 if self.source == "simulated" else 0)
+        if self.n_total and self.source == "simulated":
             self.wind.stream.ahead_until = self.n_total
         self.ids = [s.id for s in self.layout.anemometers]
         self.pub_wind = self.stream_publisher(PointCloud2, WIND_TOPIC, self.stream)
