@@ -40,6 +40,7 @@ from __future__ import annotations
 
 import queue
 import threading
+import weakref
 
 import numpy as np
 
@@ -165,24 +166,13 @@ class WindStream:
 
     def _start_ahead(self, depth: int) -> None:
         """A worker that makes the next hops, in order, while fewer than ``depth`` of them wait to be taken;
-        the only caller of ``_hop`` until :meth:`close`."""
+        the only caller of ``_hop`` until :meth:`close` (:func:`_make_hops_ahead`)."""
         q: queue.SimpleQueue = queue.SimpleQueue()
         slots, stop = threading.Semaphore(depth), threading.Event()
-
-        def work() -> None:
-            while not stop.is_set():
-                if self.ahead_until is not None and self._hop_index * self.B >= self.ahead_until:
-                    return  # the caller wants no sample from the next hop on: it would be made in vain
-                if not slots.acquire(timeout=0.1):
-                    continue
-                try:
-                    q.put(("hop", self._hop()))
-                except BaseException as exc:  # noqa: BLE001 - handed to the caller in _next_hop
-                    q.put(("error", exc))
-                    return
-
-        self._ahead = (threading.Thread(target=work, name="wind-hop-ahead", daemon=True), q, slots, stop)
-        self._ahead[0].start()
+        th = threading.Thread(target=_make_hops_ahead, args=(weakref.ref(self), q, slots, stop),
+                              name="wind-hop-ahead", daemon=True)
+        self._ahead = (th, q, slots, stop)
+        th.start()
 
     def _next_hop(self) -> np.ndarray:
         if self._ahead_left:  # made ahead (the first hop, or the hops left by close())
@@ -237,6 +227,30 @@ class WindStream:
     def time(self) -> float:
         """Time [s] of the next sample to be emitted (from 0 at construction)."""
         return self.samples_emitted / self.fs
+
+
+def _make_hops_ahead(ref: weakref.ref, q: queue.SimpleQueue, slots: threading.Semaphore,
+                     stop: threading.Event) -> None:
+    """Worker of ``WindStream(ahead=...)``: a hop per free slot into ``q`` until stopped, past the stream's
+    ``ahead_until``, after a failed hop (handed over in ``q``) or once the stream is no longer used anywhere
+    (it holds the stream only while making a hop, so an abandoned stream is freed and its worker ends)."""
+    def done(s) -> bool:  # abandoned, closed, or no sample of the next hop wanted (a finite run's end)
+        return s is None or stop.is_set() or (s.ahead_until is not None
+                                              and s._hop_index * s.B >= s.ahead_until)
+
+    while not done(ref()):
+        if not slots.acquire(timeout=0.2):
+            continue
+        s = ref()
+        if done(s):
+            return
+        try:
+            q.put(("hop", s._hop()))
+        except BaseException as exc:  # noqa: BLE001 - handed to the caller in WindStream._next_hop
+            q.put(("error", exc))
+            return
+        finally:
+            del s
 
 
 class LowBand:

@@ -150,6 +150,21 @@ def test_a_failed_hop_ahead_is_raised_to_the_caller():
     assert s._ahead is None  # no worker left behind
 
 
+def test_an_abandoned_stream_is_freed_and_its_worker_ends():
+    """The worker holds the stream only while it makes a hop: a stream nobody uses any more (never closed)
+    is freed, with its hops, and the worker thread ends by itself."""
+    import gc
+    import weakref
+
+    s = WindStream(PTS[:3], STORM, hop_s=5.0, ahead=1)
+    s.next_block(10)
+    ref, th = weakref.ref(s), s._ahead[0]
+    del s
+    gc.collect()
+    th.join(timeout=30.0)
+    assert ref() is None and not th.is_alive()
+
+
 def test_low_band_is_the_windowed_cosine_sum_whatever_the_chunks():
     """LowBand.evaluate against a direct sum over segments and harmonics written here (module doc):
     y[t] = sum_m sin(pi (tau + 1/2) / (2 B_L)) sum_k Re(A_mk exp(2 pi i f_k tau / fs)), tau = t - (m - 1) B_L;
