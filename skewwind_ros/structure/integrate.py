@@ -172,6 +172,7 @@ class ModalIntegrator:
             self._AG = np.ascontiguousarray(np.hstack([Ad, self._Gn] + ([] if self._Gp is None
                                                                            else [self._Gp])))
             self._z = np.zeros(self._AG.shape[1])
+            self._GnGpT = None if self._Gp is None else np.ascontiguousarray(self._AG[:, 2 * self.nm:].T)
         else:
             A, B = newmark_map(self.K, self.C, self.dt)
             self._Ad, self._Gn, self._Gp = np.ascontiguousarray(A), np.ascontiguousarray(B), None
@@ -293,7 +294,7 @@ class ModalIntegrator:
             FF[:, :nm] = F
             FF[0, nm:] = self._f_prev
             FF[1:, nm:] = F[:-1]
-            X = FF @ np.hstack([Gn, Gp]).T
+            X = FF @ self._GnGpT
         else:
             X = F @ Gn.T
         # the state recursion x_k = Ad x_(k-1) + g_k in place: row k of X holds g_k, then x_k
