@@ -13,6 +13,8 @@ of leading (e.g. time) axes.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from skewwind_ros.theory._checks import as_float, positive, rotation
@@ -140,8 +142,9 @@ class Forces3D:
         a = as_float("a_Gw", a_Gw, shape_tail=(E, 3))
         D = None if Delta_Gw is None else as_float("Delta_Gw", Delta_Gw, shape_tail=(E, 6))
         Dd = None if Delta_dot_Gw is None else as_float("Delta_dot_Gw", Delta_dot_Gw, shape_tail=(E, 6))
-        lead = np.broadcast_shapes(*(x.shape[:-2] for x in (a, D, Dd) if x is not None))
-        n = int(np.prod(lead, dtype=int))
+        leads = [x.shape[:-2] for x in (a, D, Dd) if x is not None]
+        lead = leads[0] if all(s == leads[0] for s in leads) else np.broadcast_shapes(*leads)
+        n = math.prod(lead)
 
         def flat(x, k):
             if x is None:
