@@ -8,9 +8,9 @@ import os
 from pathlib import Path
 import re
 import subprocess
-import sys
 
 import pytest
+from warm_python_m import WarmModule
 
 pytest.importorskip("rclpy")
 
@@ -34,10 +34,25 @@ OWN_PARSER = {"dashboard", "zenoh_bridge"}
 COMPOSED = ("structure", "aero_forces", "flutter_monitor", "anemometer")
 
 
-def _run(node: str, *args: str, tmp_path: Path) -> subprocess.CompletedProcess:
+@pytest.fixture(scope="module")
+def warm(tmp_path_factory):
+    """``warm(node)``: the node module imported once for this file's runs (test/warm_python_m.py: each run a
+    fresh ``python -m`` process forked after the imports, 4 runs of each node module for one import)."""
+    servers: dict[str, WarmModule] = {}
+
+    def get(node: str) -> WarmModule:
+        if node not in servers:
+            servers[node] = WarmModule(f"skewwind_ros.nodes.{node}", tmp_path_factory.mktemp(f"warm_{node}"))
+        return servers[node]
+
+    yield get
+    for s in servers.values():
+        s.close()
+
+
+def _run(warm, node: str, *args: str, tmp_path: Path) -> subprocess.CompletedProcess:
     env = {**os.environ, "ROS_LOG_DIR": str(tmp_path / "ros_log"), "PYTHONUNBUFFERED": "1"}
-    return subprocess.run([sys.executable, "-m", f"skewwind_ros.nodes.{node}", *args], env=env,
-                          capture_output=True, text=True, timeout=120)
+    return warm(node).run(list(args), env=env, timeout=120)
 
 
 def _doc_params(section: str) -> set[str]:
@@ -63,12 +78,13 @@ def _expected(node: str) -> set[str]:
 
 @pytest.mark.timeout(300)
 @pytest.mark.parametrize("node", NODES)
-def test_node_help_prints_parameters_without_starting_ros(node, tmp_path):
-    res = _run(node, "--help", tmp_path=tmp_path)
+def test_node_help_prints_parameters_without_starting_ros(node, tmp_path, warm):
+    res = _run(warm, node, "--help", tmp_path=tmp_path)
     assert res.returncode == 0, res.stderr[-2000:]
     assert res.stdout.startswith("usage:"), res.stdout[:300]
     assert "READY" not in res.stdout and "[INFO]" not in res.stdout + res.stderr  # no node was started
-    assert not (tmp_path / "ros_log").exists()  # rcl never initialised (it would log there)
+    # rcl never initialised (it would log there), neither by the import nor by the run
+    assert not (tmp_path / "ros_log").exists() and not warm(node).log_dir.exists()
     if node in OWN_PARSER:
         return
     rows = {m.group(1): m.group(2) for m in re.finditer(r"^  ([a-z_0-9]+) +(\S.*)$", res.stdout, re.M)}
@@ -77,9 +93,8 @@ def test_node_help_prints_parameters_without_starting_ros(node, tmp_path):
     assert all("default" in v for v in rows.values())
 
 
-def test_help_states_type_unit_range_and_default():
-    res = subprocess.run([sys.executable, "-m", "skewwind_ros.nodes.anemometer", "--help"],
-                         capture_output=True, text=True, timeout=120)
+def test_help_states_type_unit_range_and_default(warm):
+    res = warm("anemometer").run(["--help"], env=dict(os.environ), timeout=120)
     lines = res.stdout.splitlines()
     k = next(i for i, ln in enumerate(lines) if re.match(r"^  mode +string", ln))
     assert "default 'lockstep'" in lines[k] and "lockstep|live" in lines[k] and "read-only" in lines[k]
@@ -90,12 +105,12 @@ def test_help_states_type_unit_range_and_default():
 
 @pytest.mark.timeout(300)
 @pytest.mark.parametrize("node", NODES)  # the own-parser nodes too: they check before rclpy loads
-def test_bad_params_file_is_one_line_and_exit_2(node, tmp_path):
+def test_bad_params_file_is_one_line_and_exit_2(node, tmp_path, warm):
     bad = tmp_path / "bad.yaml"
     bad.write_text("a: [\n")
     for path, why in ((tmp_path / "missing.yaml", "no such parameter file"), (tmp_path, "is a folder"),
                       (bad, "not valid YAML")):
-        res = _run(node, "--ros-args", "--params-file", str(path), tmp_path=tmp_path)
+        res = _run(warm, node, "--ros-args", "--params-file", str(path), tmp_path=tmp_path)
         assert res.returncode == 2, (path, res.stderr[-1500:])
         err = res.stderr.strip().splitlines()
         assert len(err) == 1 and why in err[0] and str(path) in err[0], res.stderr[-1500:]
