@@ -13,6 +13,7 @@ GNSS displacements enter with their record mean removed (the estimator's states 
 
 from __future__ import annotations
 
+import hashlib
 import json
 import math
 from pathlib import Path
@@ -23,8 +24,10 @@ import numpy as np
 
 from skewwind_ros.bag.series import read_series, to_grid
 from skewwind_ros.cli._args import Parser, number, positive_int, report
+from skewwind_ros.configkit import share_path
 from skewwind_ros.estimation import SteadyStateFilter, score_channels, steady_state_gain
 from skewwind_ros.estimation.build import VARIANTS, base_load_model, fitted_scale, model_factory
+from skewwind_ros.estimation.kalman import NIS_TOLERANCE, START_UP_S
 from skewwind_ros.estimation.model import twin_parts
 from skewwind_ros.structure.bridge import load_bridge
 from skewwind_ros.twin import load_twin_config
@@ -33,6 +36,14 @@ from skewwind_ros.twin.structure_stage import StructureStage, modal_model_of
 from skewwind_ros.twin.wind_stage import storm_of
 
 KINDS = ("accelerometer", "gnss")
+#: A held-out channel whose estimate from the other sensors correlates below this with its measurement is
+#: named as a likely wrong sign or axis (a right one correlates positively even where the model is poor:
+#: >= 0.03 at the Bergsoysund recording's vertical channels, >= 0.56 on the twin's data).
+ANTI_CORRELATED = -0.3
+#: ... and one with less of its samples within the estimate's +-2 sigma than this as a disagreement of the
+#: sensor and the model (0.78-1.00 on the Bergsoysund recording with the approximate model, 0.90-0.98 on
+#: the twin's data).
+LOW_COVERAGE = 0.5
 #: Noise std per kind when the bag does not state it (the sample bag's defaults): [m/s^2], [m].
 NOISE = {"accelerometer": 0.002, "gnss": 0.01, "displacement": 0.01}
 
@@ -52,6 +63,10 @@ def _parser() -> Parser:
     p.add_argument("--noise-acc", type=number(float, gt=0), help="accelerometer noise std [m/s^2]")
     p.add_argument("--noise-gnss", type=number(float, gt=0), help="GNSS noise std [m]")
     p.add_argument("--filter-only", action="store_true", help="score the filtered (causal) estimate")
+    p.add_argument("--skip-start-s", type=number(float, ge=0, unit="s"),
+                   help=f"leave the filter's start-up out of the scores [s] (default {START_UP_S:g}, "
+                        "measured, at most a tenth of the record; the filter starts warm, from the "
+                        "stationary prior updated with the first sample)")
     p.add_argument("-o", "--out", default="skewwind_estimate", help="output folder")
     p.add_argument("--no-plots", action="store_true")
     p.add_argument("--json", action="store_true", help="print the summary as JSON")
@@ -79,7 +94,24 @@ def _grid(bs) -> tuple[dict[str, np.ndarray], dict[str, str], dict[str, str], fl
         frames, dt * 1e-9, t0
 
 
-def _model_parts(args, bs) -> tuple[dict, Any, str]:
+def _bag_config(label: str, sha256: str | None, notes: list[str]) -> str | None:
+    """The bag's twin config by its provenance label (relative to the package's share folder, e.g.
+    ``config/twin.yaml``, whatever the working directory; else relative to it); a note when it is missing
+    or its content is not the one that made the bag (SHA-256)."""
+    try:
+        path = share_path(label)
+    except FileNotFoundError:
+        path = Path(label)
+    if not path.is_file():
+        notes.append(f"the bag's twin config {label!r} is not found (share folders, working directory): "
+                     "the model is its bridge without wind (give --config)")
+        return None
+    if sha256 and hashlib.sha256(path.read_bytes()).hexdigest() != sha256:
+        notes.append(f"{path}: not the content that made the bag (SHA-256 differs); used as the model")
+    return str(path)
+
+
+def _model_parts(args, bs, notes: list[str]) -> tuple[dict, Any, str]:
     """(parts, storm or None, what) of the model: twin config (with its mean wind) or a bridge alone."""
     params = {}
     if "sample_parameters" in bs.provenance:
@@ -88,6 +120,8 @@ def _model_parts(args, bs) -> tuple[dict, Any, str]:
         except ValueError:
             params = {}
     cfg_path = args.config or (params.get("twin_config") if not args.bridge else None)
+    if cfg_path and not args.config:
+        cfg_path = _bag_config(str(cfg_path), bs.provenance.get("config_sha256"), notes)
     if cfg_path and Path(cfg_path).exists():
         cfg = load_twin_config(cfg_path)
         if params and not args.config:
@@ -129,9 +163,16 @@ def _measurements(model, data: dict[str, np.ndarray]) -> np.ndarray:
         return y - np.nanmean(y, axis=0)
 
 
-def _hold_out(args, make, scale, y, data, sid) -> dict[str, Any]:
-    """Run without sensor ``sid`` and score its channels (measured; predicted if the bag has it)."""
-    model = make(scale)
+def _skip(args, n_t: int, dt: float) -> int:
+    """Samples left out of the scores at the start: ``--skip-start-s``, or the measured start-up
+    :data:`~skewwind_ros.estimation.kalman.START_UP_S` but at most a tenth of the record."""
+    if args.skip_start_s is not None:
+        return int(round(args.skip_start_s / dt))
+    return min(n_t // 10, int(round(START_UP_S / dt)))
+
+
+def _hold_out(args, model, y, data, sid) -> dict[str, Any]:
+    """Run ``model`` without sensor ``sid`` and score its channels (measured; predicted if the bag has it)."""
     chans = model.channels
     mine = np.array([c.sensor == sid for c in chans])
     live = np.isfinite(y).any(axis=0)
@@ -142,15 +183,16 @@ def _hold_out(args, make, scale, y, data, sid) -> dict[str, Any]:
     est = res.x @ rows.T
     sd = kf.std(rows, smoothed=not args.filter_only)
     sd_meas = np.sqrt(sd**2 + model.R[mine])
-    n_skip = min(y.shape[0] // 10, int(round(60.0 / model.dt)))  # the filter's start-up
+    n_skip = _skip(args, y.shape[0], model.dt)
     truth = y[:, mine]
     sc = score_channels(est[n_skip:], truth[n_skip:], sd_meas)
+    nis_dof = float(np.sum(res.nis[n_skip:]) / max(1, int(np.sum(res.m_k[n_skip:]))))
     out = {"sensor": sid, "kind": chans[int(np.flatnonzero(mine)[0])].kind, "channels": [
         {"channel": c.name, "nrmse": _f(sc["nrmse"][j]), "corr": _f(sc["corr"][j]),
          "coverage_2sigma": _f(sc["coverage"][j]), "std_measured": _f(sc["rms_truth"][j]),
          "sigma_estimate": _f(sd[j])} for j, c in enumerate(c for c in chans if c.sensor == sid)],
-        "warnings": list(kf.warnings), "skipped_start_s": n_skip * model.dt,
-        "nis_per_dof": _f(np.sum(res.nis[n_skip:]) / max(1, int(np.sum(res.m_k[n_skip:]))))}
+        "warnings": list(kf.warnings) + _diagnose(sc, [c.name for c in chans if c.sensor == sid], nis_dof),
+        "skipped_start_s": n_skip * model.dt, "nis_per_dof": _f(nis_dof)}
     if f"p/{sid}" in data:
         p = data[f"p/{sid}"][:, [c.axis for c in chans if c.sensor == sid]]
         with np.errstate(invalid="ignore"):
@@ -160,6 +202,27 @@ def _hold_out(args, make, scale, y, data, sid) -> dict[str, Any]:
             ch.update({"nrmse_vs_predicted": _f(sp["nrmse"][j]),
                        "coverage_vs_predicted": _f(sp["coverage"][j])})
     out["_series"] = (est, sd_meas, truth, model.dt)
+    return out
+
+
+def _diagnose(sc: dict, names: list[str], nis_dof: float) -> list[str]:
+    """The problems a leave-one-out run names: a held-out channel anti-correlated with its estimate from
+    the others (a wrong sign or axis), one mostly outside its +-2 sigma band, and innovations of the other
+    channels far from what the model states (NIS per degree of freedom beyond the tolerated model error)."""
+    out = []
+    for j, name in enumerate(names):
+        corr, cov = sc["corr"][j], sc["coverage"][j]
+        if np.isfinite(corr) and corr < ANTI_CORRELATED:
+            out.append(f"{name}: anti-correlated with its estimate from the other sensors (corr {corr:.2f}): "
+                       "a wrong sign or axis?")
+        elif np.isfinite(cov) and cov < LOW_COVERAGE:
+            out.append(f"{name}: only {cov:.0%} of its samples within the estimate's +-2 sigma: the sensor "
+                       "and the model disagree there")
+    tol = 1.0 + NIS_TOLERANCE
+    if np.isfinite(nis_dof) and not 1.0 / tol <= nis_dof <= tol:
+        out.append(f"innovations of the other channels {nis_dof:.2f} x the model's variance (tolerated "
+                   f"[{1 / tol:.2f}, {tol:.2f}]): the model and the data disagree (a sensor with a wrong "
+                   "sign or axis, or a model far from the data)")
     return out
 
 
@@ -212,9 +275,11 @@ def run(args) -> dict[str, Any]:
     if bs.report is not None and bs.report.recovered == 0:
         raise ValueError(f"nothing could be read from {args.bag}")
     data, kinds, frames, dt, _t0 = _grid(bs)
-    parts, storm, what = _model_parts(args, bs)
+    notes: list[str] = []
+    parts, storm, what = _model_parts(args, bs, notes)
     modal = parts["modal"]
-    sensors, notes = _sensors(modal.bridge, kinds, data)
+    sensors, sensor_notes = _sensors(modal.bridge, kinds, data)
+    notes += sensor_notes
     for d in (bs.description or {}).get("sensors", []):  # described by an import, never published
         if isinstance(d, dict) and d.get("kind") in KINDS and d.get("id") not in kinds:
             notes.append(f"{d.get('id')}: no samples in the bag (dead channel), left out")
@@ -228,11 +293,16 @@ def run(args) -> dict[str, Any]:
     disp_frame = "Gs" if gframes <= {"bridge", ""} else "sensor"
     load = base_load_model(parts, storm)
     make = model_factory(parts, load, sensors, dt, noise, args.variant, args.tau_s, disp_frame)
-    y = _measurements(make(1.0), data)
+    model = make(1.0)
+    y = _measurements(model, data)
+    if args.skip_start_s is not None and _skip(args, y.shape[0], dt) > y.shape[0] - 32:
+        raise ValueError(f"--skip-start-s {args.skip_start_s:g}: the record is {y.shape[0] * dt:.1f} s long")
     live = np.flatnonzero(np.isfinite(y).any(axis=0))
     if args.variant == "unknown-input":  # its limit first, named (DetectabilityError), before any fit
-        steady_state_gain(make(1.0), live)
+        steady_state_gain(model, live)
     scale = 1.0 if storm is not None else fitted_scale(make, y[:, live], live)
+    if scale != 1.0:
+        model = make(scale)  # one model (discretisation, stationary covariance) for every hold-out
     targets = [s.id for s in sensors] if args.hold_out == "all" else [args.hold_out]
     unknown = [t for t in targets if t not in {s.id for s in sensors}]
     if unknown:
@@ -242,7 +312,7 @@ def run(args) -> dict[str, Any]:
     out.mkdir(parents=True, exist_ok=True)
     results = []
     for sid in targets:
-        r = _hold_out(args, make, scale, y, data, sid)
+        r = _hold_out(args, model, y, data, sid)
         if not args.no_plots:
             _plots(out, r)
         r.pop("_series")

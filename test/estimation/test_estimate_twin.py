@@ -112,17 +112,24 @@ def _start_up_within_the_stationary_error(kf, model, y, truth_L, far, dt):
     """The warm start (docs/estimation.md, "Start-up of the batch filter"): from START_UP_S on, the RMS
     error / stated sigma over the rest of the first 100 s (median over the far nodes) is within k, the
     largest of the 5 s windows' of the stationary part (100 s to the smoother's last 60 s), for the
-    smoothed and the filtered estimate and every DOF. From x = 0 (the old start) it is not: 1.3-1.4 x k in
-    the vertical even after 35 s, and hundreds of stated sigma in the first seconds."""
+    smoothed and the filtered estimate and every DOF. From x = 0 (the old start, computed here too) it is
+    not, and its first second is hundreds of stated sigma off. Prints the docs' table (``pytest -s``)."""
     w, i100, i_end = int(round(5 / dt)), int(round(100 / dt)), y.shape[0] - int(round(60 / dt))
-    i_su = int(round(START_UP_S / dt))
-    for res, smoothed in ((kf.smooth(y), True), (kf.filter(y), False)):
-        for dof in (1, 2, 3):
-            rows = model.node_rows("displacement", "Ls")[far * 6 + dof]
-            z2 = ((res.x @ rows.T - truth_L[:, far, dof]) / kf.std(rows, smoothed=smoothed)) ** 2
-            k = max(np.sqrt(np.median(z2[i:i + w].mean(0))) for i in range(i100, i_end - w + 1, w))
-            start = float(np.sqrt(np.median(z2[i_su:i100].mean(0))))
-            assert start <= k, (smoothed, dof, start, k)
+    i_su, i1 = int(round(START_UP_S / dt)), int(round(1 / dt))
+    for smoothed in (True, False):
+        for warm in (True, False):
+            res = kf.smooth(y, warm_start=warm) if smoothed else kf.filter(y, warm_start=warm)
+            cells = []
+            for dof in (1, 2, 3):
+                rows = model.node_rows("displacement", "Ls")[far * 6 + dof]
+                z2 = ((res.x @ rows.T - truth_L[:, far, dof]) / kf.std(rows, smoothed=smoothed)) ** 2
+                k = max(np.sqrt(np.median(z2[i:i + w].mean(0))) for i in range(i100, i_end - w + 1, w))
+                cells.append((float(np.sqrt(z2[:i1].max())), float(np.sqrt(np.median(z2[:i100].mean(0)))),
+                              float(np.sqrt(np.median(z2[i_su:i100].mean(0)))), float(k)))
+            print(f"{'smoothed' if smoothed else 'filtered'}, {'warm' if warm else 'x0 = 0'}: " + " | ".join(
+                " / ".join(f"{c[i]:.{2 if i else 0}f}" for c in cells) for i in range(4)))
+            within = [c[2] <= c[3] for c in cells]
+            assert all(within) if warm else not all(within), (smoothed, warm, cells)
 
 
 @pytest.fixture(scope="module")
@@ -153,3 +160,64 @@ def test_estimate_cli_leave_one_out_on_a_sample_bag(sample_bag, tmp_path, capsys
     # a sensor that is not in the bag: one line, exit 2
     assert main(["estimate", str(sample_bag), "--hold-out", "NOPE", "-o", str(out)]) == 2
     assert "--hold-out NOPE: not a live measured sensor" in capsys.readouterr().err
+    # the twin's own data: no problem named
+    assert not [w for w in r["warnings"] if "anti-correlated" in w or "disagree" in w], r["warnings"]
+
+
+def _window_scores(series, lo: float, hi: float | None = None):
+    """score_channels of a held-out run's (est, sd, truth, dt) from ``lo`` to ``hi`` seconds."""
+    est, sd, truth, dt = series
+    sl = slice(int(round(lo / dt)), None if hi is None else int(round(hi / dt)))
+    return score_channels(est[sl], truth[sl], sd)
+
+
+@pytest.mark.timeout(900)
+def test_estimate_cli_scores_from_the_first_sample_in_any_working_directory(sample_bag, tmp_path,
+                                                                           monkeypatch):
+    """The warm start (docs/estimation.md, "Start-up of the batch filter"): the leave-one-out scores with
+    and without the old 100 s start-up exclusion agree within the spread of the same scores between the
+    record's two stationary halves after 100 s (the old start from x = 0 does not: its first seconds are
+    hundreds of stated sigma off). Run from another working directory: the bag's twin config is found by
+    its share-relative provenance label, not silently replaced by the bridge without wind (the old CLI)."""
+    from skewwind_ros.cli import estimate  # lazy: the CLI imports rclpy-backed bag readers
+
+    series = []
+    monkeypatch.setattr(estimate, "_plots", lambda _out, r: series.append(r["_series"]))
+    monkeypatch.chdir(tmp_path)
+    args = estimate._parser().parse_args([str(sample_bag), "--hold-out", "A4", "--skip-start-s", "0",
+                                          "-o", str(tmp_path / "est")])
+    summ = estimate.run(args)
+    assert summ["model"].startswith("twin config") and summ["load_rule"] != "flat", summ["model"]
+    assert not summ["notes"], summ["notes"]
+    (s,) = series
+    t_end = s[0].shape[0] * s[3]
+    full, after = _window_scores(s, 0.0), _window_scores(s, 100.0)
+    mid = 100.0 + 0.5 * (t_end - 100.0)
+    h1, h2 = _window_scores(s, 100.0, mid), _window_scores(s, mid)
+    for key in ("nrmse", "coverage"):
+        spread = np.max(np.abs(h1[key] - h2[key]))
+        assert np.all(np.abs(full[key] - after[key]) <= spread), (key, full[key], after[key], spread)
+    assert summ["hold_out"][0]["skipped_start_s"] == 0.0
+
+
+@pytest.mark.timeout(900)
+def test_estimate_cli_names_a_sensor_with_a_wrong_sign(sample_bag, tmp_path, monkeypatch, capsys):
+    """A held-out accelerometer mounted upside down in z: its estimate from the others is anti-correlated
+    with it, and the run says so (bad input: a wrong sign or axis is named, not only scored)."""
+    from skewwind_ros.cli import estimate  # lazy: the CLI imports rclpy-backed bag readers
+
+    measurements = estimate._measurements
+
+    def flipped(model, data):
+        y = measurements(model, data)
+        y[:, [c.name for c in model.channels].index("A2W/z")] *= -1.0
+        return y
+
+    monkeypatch.setattr(estimate, "_measurements", flipped)
+    out = tmp_path / "est"
+    assert estimate.main([str(sample_bag), "--hold-out", "A2W", "--no-plots", "-o", str(out)]) == 0
+    text = capsys.readouterr().out
+    assert "A2W/z: anti-correlated with its estimate from the other sensors" in text, text
+    r = json.loads((out / "estimate.json").read_text())["hold_out"][0]
+    assert [w for w in r["warnings"] if w.startswith("A2W/z: anti-correlated")]
+    assert not [w for w in r["warnings"] if w.startswith(("A2W/x", "A2W/y"))], r["warnings"]

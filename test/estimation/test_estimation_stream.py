@@ -85,3 +85,24 @@ def test_tolerated_model_error_keeps_the_innovation_test_quiet(drawn):
                                                 y[:3000])]
     assert "high" in strict[1000:]
     assert set(tolerant[1000:]) == {"ok"}
+
+
+def test_a_swapped_axis_and_a_model_far_from_the_data_fire_the_innovation_test(drawn):
+    """Bad input beyond the wrong sign: a0 mounted with x and z swapped for 100 s, and a model whose load
+    level is a decade too low or too high for the data: the innovation test fires ('high' or 'low'), the
+    estimate stays finite and bounded (or is reset, never published beyond the bound)."""
+    model, _X, y = drawn
+    yy = y.copy()
+    yy[2000:4000, [0, 2]] = yy[2000:4000, [2, 0]]
+    est = StreamingEstimator(model, nis_window=400, mean_tau_s=0.0)
+    out = _run(est, yy)
+    levels = [st.nis_level for _x, st in out]
+    assert set(levels[500:2000]) == {"ok"} and levels[3000] == "high" and levels[3999] == "high"
+    assert all(x is None or (np.all(np.isfinite(x)) and np.all(np.abs(x) <= est.bound)) for x, _s in out)
+    modal = model.modal
+    for level, want in ((1e3, "high"), (1e5, "low")):  # the data were drawn at 1e4
+        far = EstimatorModel(modal, model.dt, flat_load_model(modal, level), model.sensors, model.noise_std)
+        est = StreamingEstimator(far, nis_window=400, mean_tau_s=0.0)
+        out = _run(est, y[:1500])
+        assert {st.nis_level for _x, st in out[1000:]} == {want}, (level, want)
+        assert all(x is None or np.all(np.isfinite(x)) for x, _s in out)
