@@ -20,8 +20,10 @@ Per sample ``y (m,)`` (the model's channels, NaN = missing):
   outside its two-sided chi-square band (``confidence``) widened by the tolerated model error
   (``nis_tolerance``) means the model and the data disagree (a wrong model, a sensor with a wrong sign or
   axis); it clears by itself when the window is back inside;
-* a state that is not finite or leaves ``bound_k`` standard deviations of the model's stationary
-  distribution (a filter that would go unstable) is reset and reported: no estimate then;
+* a state that is not finite, leaves ``bound_k`` standard deviations of the model's stationary
+  distribution, or predicts a channel beyond its plausibility gate ``gate`` (the only bound of a model
+  without a stationary covariance) is a filter that would go unstable: it is reset and reported, no
+  estimate then;
 * a cold state (the first sample, and the sample after a reset) starts from the one-step update of the
   stationary prior, ``x = P0 H^T (H P0 H^T + R)^-1 y`` over the live channels present (``P0`` the model's
   stationary covariance; zero if it has none, e.g. random-walk loads), not from zero: the steady-state gain
@@ -178,15 +180,31 @@ class StreamingEstimator:
         if yl.size and np.isfinite(yl).all():
             self._push_nis(float(e @ g.S_inv @ e), yl.size)  # the innovation evidence survives a reset
         self._nis_status(st)
-        if not (np.all(np.isfinite(x)) and np.all(np.abs(x) <= self.bound)):
-            worst = int(np.nanargmax(np.abs(x) / self.bound)) if np.all(np.isfinite(x)) else -1
+        reset = self._implausible(x)
+        if reset:
             self.x = np.zeros_like(x)
             self._cold = True
-            st.ok, st.reset = False, ("non-finite state" if worst < 0 else
-                                      f"state {worst} beyond {self.bound_k:g} stationary standard deviations")
+            st.ok, st.reset = False, reset
             return None, st
         self.x = x
         return x, st
+
+    def _implausible(self, x: np.ndarray) -> str:
+        """Why ``x`` is no estimate ('' if it is one): not finite, beyond ``bound_k`` stationary standard
+        deviations, or predicting a channel beyond its plausibility gate (the bound of a model without a
+        stationary covariance: random-walk loads, beyond flutter)."""
+        if not np.all(np.isfinite(x)):
+            return "non-finite state"
+        r = np.abs(x) / self.bound
+        if np.any(r > 1.0):
+            return f"state {int(np.argmax(r))} beyond {self.bound_k:g} stationary standard deviations"
+        if np.isfinite(self.gate).any():
+            g = np.abs(self.model.H @ x) / self.gate
+            if np.any(g > 1.0):
+                j = int(np.argmax(g))
+                return (f"state predicts {self.model.channels[j].name} = {float(self.model.H[j] @ x):.3g}, "
+                        f"beyond its plausibility gate {self.gate[j]:g}")
+        return ""
 
     def _warm_start(self, y: np.ndarray, live: np.ndarray) -> np.ndarray:
         """The state of a cold start: :func:`~skewwind_ros.estimation.kalman.prior_update` of the live

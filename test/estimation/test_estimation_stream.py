@@ -106,3 +106,27 @@ def test_a_swapped_axis_and_a_model_far_from_the_data_fire_the_innovation_test(d
         out = _run(est, y[:1500])
         assert {st.nis_level for _x, st in out[1000:]} == {want}, (level, want)
         assert all(x is None or np.all(np.isfinite(x)) for x, _s in out)
+
+
+def test_a_model_without_a_stationary_covariance_is_bounded_by_the_plausibility_gates():
+    """Random-walk loads (the unknown-input variant) have no stationary covariance, so no state bound from
+    it: a state predicting a channel beyond its plausibility gate is a filter gone unstable, reset and
+    named, not published (the old estimator published any finite state of such a model)."""
+    from skewwind_ros.estimation import unknown_input_load_model
+
+    modal = modal_model(load_bridge("section_3dof"))
+    br = modal.bridge
+    sens = [make_sensor(br, f"{k[0]}{i}", k, br.length * f, (0.0, yo, 0.0))
+            for i, (f, yo) in enumerate(((0.3, 3.0), (0.7, -3.0))) for k in ("accelerometer", "gnss")]
+    model = EstimatorModel(modal, 0.05, unknown_input_load_model(flat_load_model(modal, 1e4), modal), sens,
+                           {"accelerometer": 0.01, "gnss": 0.002})
+    m = len(model.channels)
+    est = StreamingEstimator(model, mean_tau_s=0.0, gate=np.full(m, 100.0))
+    assert est._P0 is None and np.all(np.isinf(est.bound))
+    y = np.random.default_rng(3).normal(size=(40, m)) * 0.01
+    assert all(est.step(row)[0] is not None for row in y[:20])
+    est.x = est.x + 1e6  # finite, far beyond anything the gated channels can show
+    x, st = est.step(y[20])
+    assert x is None and "beyond its plausibility gate" in st.reset, st.reset
+    x, st = est.step(y[21])
+    assert x is not None and np.all(np.abs(model.H @ x) <= 100.0)
