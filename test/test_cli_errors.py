@@ -105,6 +105,7 @@ CASES = [
     (["estimate", "{d}/absent_bag"], "absent_bag"),
     (["estimate", "x", "--tau-s", "0"], "argument --tau-s: 0: must be > 0 s"),
     (["estimate", "x", "--bridge", "nosuch"], "unknown bridge 'nosuch'"),
+    (["estimate", "x", "--skip-start-s", "-1"], "argument --skip-start-s: -1: must be >= 0 s"),
     (["study", "run", "{d}/st_empty.yaml"], "grid: the study has no cases (an empty axis)"),
     (["study", "run", "{d}/st_clim.yaml"], "direction outside the climate"),
     (["study", "run", "{d}/st_ok.yaml", "--store", "{d}/ok.store", "--scheduler", "tcp://127.0.0.1:9",

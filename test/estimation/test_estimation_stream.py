@@ -7,7 +7,12 @@ from estimation_draw import draw_from_model
 import numpy as np
 import pytest
 
-from skewwind_ros.estimation import EstimatorModel, SteadyStateFilter, flat_load_model
+from skewwind_ros.estimation import (
+    EstimatorModel,
+    SteadyStateFilter,
+    flat_load_model,
+    unknown_input_load_model,
+)
 from skewwind_ros.estimation.model import make_sensor
 from skewwind_ros.estimation.stream import StreamingEstimator
 from skewwind_ros.structure import load_bridge, modal_model
@@ -112,8 +117,6 @@ def test_a_model_without_a_stationary_covariance_is_bounded_by_the_plausibility_
     """Random-walk loads (the unknown-input variant) have no stationary covariance, so no state bound from
     it: a state predicting a channel beyond its plausibility gate is a filter gone unstable, reset and
     named, not published (the old estimator published any finite state of such a model)."""
-    from skewwind_ros.estimation import unknown_input_load_model
-
     modal = modal_model(load_bridge("section_3dof"))
     br = modal.bridge
     sens = [make_sensor(br, f"{k[0]}{i}", k, br.length * f, (0.0, yo, 0.0))
