@@ -7,7 +7,12 @@ from estimation_draw import draw_from_model
 import numpy as np
 import pytest
 
-from skewwind_ros.estimation import EstimatorModel, SteadyStateFilter, flat_load_model
+from skewwind_ros.estimation import (
+    EstimatorModel,
+    SteadyStateFilter,
+    flat_load_model,
+    unknown_input_load_model,
+)
 from skewwind_ros.estimation.model import make_sensor
 from skewwind_ros.estimation.stream import StreamingEstimator
 from skewwind_ros.structure import load_bridge, modal_model
@@ -85,3 +90,46 @@ def test_tolerated_model_error_keeps_the_innovation_test_quiet(drawn):
                                                 y[:3000])]
     assert "high" in strict[1000:]
     assert set(tolerant[1000:]) == {"ok"}
+
+
+def test_a_swapped_axis_and_a_model_far_from_the_data_fire_the_innovation_test(drawn):
+    """Bad input beyond the wrong sign: a0 mounted with x and z swapped for 100 s, and a model whose load
+    level is a decade too low or too high for the data: the innovation test fires ('high' or 'low'), the
+    estimate stays finite and bounded (or is reset, never published beyond the bound)."""
+    model, _X, y = drawn
+    yy = y.copy()
+    yy[2000:4000, [0, 2]] = yy[2000:4000, [2, 0]]
+    est = StreamingEstimator(model, nis_window=400, mean_tau_s=0.0)
+    out = _run(est, yy)
+    levels = [st.nis_level for _x, st in out]
+    assert set(levels[500:2000]) == {"ok"} and levels[3000] == "high" and levels[3999] == "high"
+    assert all(x is None or (np.all(np.isfinite(x)) and np.all(np.abs(x) <= est.bound)) for x, _s in out)
+    modal = model.modal
+    for level, want in ((1e3, "high"), (1e5, "low")):  # the data were drawn at 1e4
+        far = EstimatorModel(modal, model.dt, flat_load_model(modal, level), model.sensors, model.noise_std)
+        est = StreamingEstimator(far, nis_window=400, mean_tau_s=0.0)
+        out = _run(est, y[:1500])
+        assert {st.nis_level for _x, st in out[1000:]} == {want}, (level, want)
+        assert all(x is None or np.all(np.isfinite(x)) for x, _s in out)
+
+
+def test_a_model_without_a_stationary_covariance_is_bounded_by_the_plausibility_gates():
+    """Random-walk loads (the unknown-input variant) have no stationary covariance, so no state bound from
+    it: a state predicting a channel beyond its plausibility gate is a filter gone unstable, reset and
+    named, not published (the old estimator published any finite state of such a model)."""
+    modal = modal_model(load_bridge("section_3dof"))
+    br = modal.bridge
+    sens = [make_sensor(br, f"{k[0]}{i}", k, br.length * f, (0.0, yo, 0.0))
+            for i, (f, yo) in enumerate(((0.3, 3.0), (0.7, -3.0))) for k in ("accelerometer", "gnss")]
+    model = EstimatorModel(modal, 0.05, unknown_input_load_model(flat_load_model(modal, 1e4), modal), sens,
+                           {"accelerometer": 0.01, "gnss": 0.002})
+    m = len(model.channels)
+    est = StreamingEstimator(model, mean_tau_s=0.0, gate=np.full(m, 100.0))
+    assert est._P0 is None and np.all(np.isinf(est.bound))
+    y = np.random.default_rng(3).normal(size=(40, m)) * 0.01
+    assert all(est.step(row)[0] is not None for row in y[:20])
+    est.x = est.x + 1e6  # finite, far beyond anything the gated channels can show
+    x, st = est.step(y[20])
+    assert x is None and "beyond its plausibility gate" in st.reset, st.reset
+    x, st = est.step(y[21])
+    assert x is not None and np.all(np.abs(model.H @ x) <= 100.0)
