@@ -4,7 +4,9 @@
 * ``scheduler=None``: an in-process-started ``distributed.LocalCluster`` with ``n_workers`` separate worker
   processes, one thread each, ``OPENBLAS_NUM_THREADS=OMP_NUM_THREADS=MKL_NUM_THREADS=1`` in their
   environment (threads sharing a multi-threaded OpenBLAS ran 40x slower here), no dashboard, bound to
-  127.0.0.1; stopped at the end.
+  127.0.0.1; stopped at the end. The workers are forked from a forkserver that imported Dask, numpy and
+  the studies once (:func:`start_forkserver`: 0.05 instead of 1.5 CPU s per worker), and while the cluster
+  starts (in a thread) this process computes the first batches itself (``compute_while_starting``).
 * ``scheduler="tcp://host:8786"``: a running scheduler (connect timeout ``connect_timeout_s``; an
   unreachable one is a user error).
 
@@ -147,8 +149,40 @@ def auto_batch(n_tasks: int, n_workers: int) -> int:
     return max(1, min(16, -(-n_tasks // (4 * max(1, n_workers)))))
 
 
+def _group(task) -> tuple:
+    """The unit bases a task needs (bridge, approach, direction, domain); a flutter task is its own."""
+    if task.key.startswith("flutter-"):
+        return ("flutter", task.key)
+    return _locality(task)[:4]
+
+
 def _batches(todo: list, size: int) -> list[list]:
-    return [todo[i:i + size] for i in range(0, len(todo), size)]
+    """``todo`` (in its order) cut into batches of at most ``size`` tasks that do not split a direction's
+    cases (a group, :func:`_group`) where it fits in one batch: a group split between two batches may go to
+    two workers, and each builds its unit bases (about 9 CPU ms a direction for the default bridge, 20
+    modes). A group larger than ``size`` fills whole batches."""
+    out: list[list] = []
+    cur: list = []
+    i = 0
+    while i < len(todo):
+        j = i + 1
+        while j < len(todo) and _group(todo[j]) == _group(todo[i]):
+            j += 1
+        grp = todo[i:j]
+        if cur and len(cur) + len(grp) > size:
+            out.append(cur)
+            cur = []
+        while len(grp) > size:
+            out.append(grp[:size])
+            grp = grp[size:]
+        cur += grp
+        if len(cur) >= size:
+            out.append(cur)
+            cur = []
+        i = j
+    if cur:
+        out.append(cur)
+    return out
 
 
 class _Writer:

@@ -492,6 +492,28 @@ def test_index_from_the_rows_written_equals_the_index_read_back(tmp_path):
     assert json.loads((tmp_path / "p" / "index.json").read_bytes())["rows"] == json.loads(written)["rows"]
 
 
+def test_batches_keep_a_directions_cases_together():
+    """A batch does not split a direction's cases where they fit in one (a split group may go to two
+    workers, each building its unit bases); every task once, in order; larger groups fill whole batches."""
+    from skewwind_ros.studies.engine import _batches, _tasks
+
+    spec = study_from_mapping(small(grid={"U_mps": [15.0, 20.0, 25.0], "approach": ["3d", "2d"]}))
+    class Empty:
+        def done_keys(self):
+            return set()
+
+    todo, _ = _tasks(spec, Empty())
+    for size in (1, 2, 3, 4, 7, 100):
+        b = _batches(todo, size)
+        assert [t.key for x in b for t in x] == [t.key for t in todo] and max(map(len, b)) <= size
+        where = {}
+        for i, x in enumerate(b):
+            for t in x:
+                if not t.key.startswith("flutter-"):
+                    where.setdefault((t.approach, t.direction_deg), set()).add(i)
+        assert all(len(v) == (1 if size >= 3 else -(-3 // size)) for v in where.values()), (size, where)
+
+
 def _fresh(case):
     from dataclasses import replace
 
