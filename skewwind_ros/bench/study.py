@@ -164,8 +164,9 @@ def main(argv: list[str] | None = None) -> int:  # long: one benchmark report, a
     t0 = time.perf_counter()
     _modal(spec.cases[0].bridge, nm)
     t_model = time.perf_counter() - t0
-    print(f"study: {N} FD cases, default bridge {nm} modes, 3D, converged grid, {b} cases per task and "
-          f"shard; {reps} serial/cluster pairs interleaved (modal model in this process: {t_model:.1f} s)")
+    print(f"study: {N} FD cases, default bridge {nm} modes, 3D, converged grid, at most {b} cases per task "
+          f"and shard (a direction's cases together); {reps} serial/cluster pairs interleaved (modal model "
+          f"in this process: {t_model:.1f} s)")
     ser_w, dist_w, over, rss = [], [], [], []
     cpu: dict[str, list[float]] = {"serial": [], "tasks_s": [], "cluster": [], "tasks_c": []}
     with tempfile.TemporaryDirectory() as tmp:
