@@ -236,7 +236,9 @@ def main(argv: list[str] | None = None) -> int:  # long: one benchmark report, a
     print(f"  serial / 2-worker cluster >= {AIM_RATIO}x: {ratio:.2f}x ({N} cases, median of {reps}): "
           f"{_met(ratio >= AIM_RATIO)}")
     print(f"  per-case scheduling overhead <= {1e3 * AIM_OVERHEAD_S:.0f} ms: {1e3 * o_med:.1f} ms end to "
-          f"end, {1e3 * cf['per_task'] / b:.2f} ms no-op per case: {_met(o_med <= AIM_OVERHEAD_S)}")
+          f"end, {1e3 * cf['per_task'] / b:.2f} ms no-op per case: "
+          + (_met(o_med <= AIM_OVERHEAD_S) if np.isfinite(o_med) else "n/a (the client computed every case "
+             "while the cluster started: too few cases)"))
     print(f"  bit-identical serial vs cluster: {_met(same)}")
     return 0
 
