@@ -10,7 +10,7 @@ import re
 import subprocess
 
 import pytest
-from warm_python_m import WarmModule
+from warm_python_m import WarmModules
 
 pytest.importorskip("rclpy")
 
@@ -38,16 +38,9 @@ COMPOSED = ("structure", "aero_forces", "flutter_monitor", "anemometer")
 def warm(tmp_path_factory):
     """``warm(node)``: the node module imported once for this file's runs (test/warm_python_m.py: each run a
     fresh ``python -m`` process forked after the imports, 4 runs of each node module for one import)."""
-    servers: dict[str, WarmModule] = {}
-
-    def get(node: str) -> WarmModule:
-        if node not in servers:
-            servers[node] = WarmModule(f"skewwind_ros.nodes.{node}", tmp_path_factory.mktemp(f"warm_{node}"))
-        return servers[node]
-
-    yield get
-    for s in servers.values():
-        s.close()
+    servers = WarmModules(tmp_path_factory.mktemp("warm"))
+    yield lambda node: servers.get(f"skewwind_ros.nodes.{node}")
+    servers.close()
 
 
 def _run(warm, node: str, *args: str, tmp_path: Path) -> subprocess.CompletedProcess:

@@ -93,6 +93,24 @@ class WarmModule:
             os.close(self._rep)
 
 
+class WarmModules:
+    """``get(module)``: one ``WarmModule`` per module, started on first use under ``workdir``; ``close()``
+    ends them all (a module-scoped fixture's teardown)."""
+
+    def __init__(self, workdir: Path):
+        self.workdir = Path(workdir)
+        self._servers: dict[str, WarmModule] = {}
+
+    def get(self, module: str) -> WarmModule:
+        if module not in self._servers:
+            self._servers[module] = WarmModule(module, self.workdir / module)
+        return self._servers[module]
+
+    def close(self) -> None:
+        for s in self._servers.values():
+            s.close()
+
+
 def _serve(module: str, req_fd: int, rep_fd: int) -> dict:
     """The server loop: returns the request in the forked child, never in the server (it exits)."""
     import importlib
