@@ -16,6 +16,9 @@ from skewwind_ros.twin import Twin, load_twin_config
 from skewwind_ros.twin.wind_stage import storm_of
 
 NOISE = {"accelerometer": 0.002, "gnss": 0.01, "displacement": 0.01}
+#: Frequency bands of the vertical and torsional scores [Hz]: below the vertical modes (quasi-static), the
+#: modes (the pontoons' heave at 0.157-0.159 Hz in the fourth), above.
+BANDS_HZ = ((0.0, 0.05), (0.05, 0.1), (0.1, 0.15), (0.15, 0.17), (0.17, 0.25), (0.25, 0.41), (0.41, 1.0))
 
 
 @pytest.mark.timeout(900)
@@ -89,6 +92,22 @@ def test_girder_node_displacement_lateral_met_vertical_and_torsion_limited_by_th
         assert ratio >= 0.5, (dof, ratio)
         assert 0.8 <= med / ratio <= 1.5, (dof, med, ratio)
         assert 0.88 <= np.median(sc["coverage"]) <= 0.99, (dof, np.median(sc["coverage"]))
+    # no frequency band is a lever: the quasi-static part below the vertical modes (seen by 3 GNSS only)
+    # and each resonant band are estimated as poorly as the whole (docs/estimation.md, "Why, measured")
+    xs = kf0.smooth(y).x[cut]
+    f = np.fft.rfftfreq(xs.shape[0], cfg.dt)
+    for dof in (2, 3):
+        tr = truth_L[cut, far, dof]
+        tr = tr - tr.mean(0)
+        est = xs @ model.node_rows("displacement", "Ls")[far * 6 + dof].T
+        E = np.fft.rfft(est - est.mean(0) - tr, axis=0)  # the dynamic response: record means removed
+        T = np.fft.rfft(tr, axis=0)
+        for lo, hi in BANDS_HZ:
+            b = (f >= lo) & (f < hi)
+            share = float(np.median((np.abs(T[b]) ** 2).sum(0) / (np.abs(T[1:]) ** 2).sum(0)))
+            nr = float(np.median(np.sqrt((np.abs(E[b]) ** 2).sum(0) / (np.abs(T[b]) ** 2).sum(0))))
+            print(f"dof {dof}, {lo:g}-{hi:g} Hz: {share:.3f} of the variance, NRMSE {nr:.3f}")
+            assert nr >= 0.3, (dof, lo, hi, nr)
     # the spatial rank of the vertical channels over the vertical modes below 0.41 Hz
     nm = model.nm
     f = np.asarray(st.modal.freqs_hz)
