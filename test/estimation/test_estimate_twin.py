@@ -132,7 +132,9 @@ def _start_up_within_the_stationary_error(kf, model, y, truth_L, far, dt):
     error / stated sigma over the rest of the first 100 s (median over the far nodes) is within k, the
     largest of the 5 s windows' of the stationary part (100 s to the smoother's last 60 s), for the
     smoothed and the filtered estimate and every DOF. From x = 0 (the old start, computed here too) it is
-    not, and its first second is hundreds of stated sigma off. Prints the docs' table (``pytest -s``)."""
+    not, and its first second is hundreds of stated sigma off. The smoothed estimate's last 60 s (where its
+    stated sigma is the smoothed one and the true one the filter's) are within k too. Prints the docs' table
+    (``pytest -s``; last column: the last 60 s)."""
     w, i100, i_end = int(round(5 / dt)), int(round(100 / dt)), y.shape[0] - int(round(60 / dt))
     i_su, i1 = int(round(START_UP_S / dt)), int(round(1 / dt))
     for smoothed in (True, False):
@@ -144,10 +146,13 @@ def _start_up_within_the_stationary_error(kf, model, y, truth_L, far, dt):
                 z2 = ((res.x @ rows.T - truth_L[:, far, dof]) / kf.std(rows, smoothed=smoothed)) ** 2
                 k = max(np.sqrt(np.median(z2[i:i + w].mean(0))) for i in range(i100, i_end - w + 1, w))
                 cells.append((float(np.sqrt(z2[:i1].max())), float(np.sqrt(np.median(z2[:i100].mean(0)))),
-                              float(np.sqrt(np.median(z2[i_su:i100].mean(0)))), float(k)))
+                              float(np.sqrt(np.median(z2[i_su:i100].mean(0)))), float(k),
+                              float(np.sqrt(np.median(z2[i_end:].mean(0))))))
             print(f"{'smoothed' if smoothed else 'filtered'}, {'warm' if warm else 'x0 = 0'}: " + " | ".join(
-                " / ".join(f"{c[i]:.{2 if i else 0}f}" for c in cells) for i in range(4)))
+                " / ".join(f"{c[i]:.{2 if i else 0}f}" for c in cells) for i in range(5)))
             within = [c[2] <= c[3] for c in cells]
+            if smoothed:  # the smoother's end (its last 60 s) needs no exclusion either
+                assert all(c[4] <= c[3] for c in cells), cells
             assert all(within) if warm else not all(within), (smoothed, warm, cells)
 
 
