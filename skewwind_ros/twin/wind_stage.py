@@ -52,12 +52,13 @@ class WindStage:
     layout : Layout
     ahead : int
         Segment hops of the stream made ahead in a background thread while earlier hops' samples are handed
-        out (:class:`~skewwind_ros.wind.streaming.WindStream` ``ahead``; the same values; 0: inline): a
-        lockstep run does not stop for ~0.3-0.4 s of turbulence synthesis every ``stream_hop_s`` of data.
+        out (:class:`~skewwind_ros.wind.streaming.WindStream` ``ahead``; the same values): a lockstep run
+        does not stop for ~0.3-0.4 s of turbulence synthesis every ``stream_hop_s`` of data (the anemometer
+        node uses 1). Default 0, inline: a short run (tests, studies, hindcasts) would make a hop in vain.
         Memory: one (hop, points, 3) float64 array per hop ahead (29 MB on the default twin).
     """
 
-    def __init__(self, cfg: TwinConfig, layout: Layout, ahead: int = 1):
+    def __init__(self, cfg: TwinConfig, layout: Layout, ahead: int = 0):
         self.cfg, self.layout = cfg, layout
         self.storm = storm_of(cfg, layout)
         A = len(layout.anemometers)
