@@ -61,14 +61,18 @@ class Proc:
                 return line
         raise AssertionError(f"{self.args[:3]} did not print {needle!r}; output:\n" + "\n".join(self.lines))
 
-    def kill(self) -> None:
+    def terminate(self) -> None:
         if self.p.poll() is None:
             self.p.terminate()
-            try:
-                self.p.wait(timeout=5)
-            except subprocess.TimeoutExpired:
-                self.p.kill()
-                self.p.wait(timeout=5)
+
+    def kill(self) -> None:
+        """SIGTERM (unless ``terminate`` sent it already), 5 s to exit, then SIGKILL."""
+        self.terminate()
+        try:
+            self.p.wait(timeout=5)
+        except subprocess.TimeoutExpired:
+            self.p.kill()
+            self.p.wait(timeout=5)
 
 
 @pytest.fixture
@@ -82,6 +86,8 @@ def procs(ros_env):
         return p
 
     yield start
+    for p in reversed(started):  # SIGTERM to all first: they shut down together, not one after another
+        p.terminate()
     for p in reversed(started):
         p.kill()
 
