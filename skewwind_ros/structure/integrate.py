@@ -243,7 +243,8 @@ class ModalIntegrator:
     def step(self, force) -> ModalState:
         """Advance one step ``dt``; ``force`` as in :meth:`modal_force`. Returns the new state.
 
-        Cost: one (nm x 6 n_el) product for element loads, then two or three small (2nm x nm) products.
+        Cost: one (nm x 6 n_el) product for element loads, then one (2nm x 4nm) product (exact FOH: [Ad | Gn |
+        Gp] @ [x; Q_new; Q_prev]) and one (nm x 2nm) for the accelerations.
         """
         f = np.asarray(force, dtype=float)
         if f.shape == self._shape_el:
