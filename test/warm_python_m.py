@@ -16,6 +16,7 @@ Imported by name (``from warm_python_m import WarmModule``); test/ is on ``sys.p
 
 from __future__ import annotations
 
+import contextlib
 import json
 import os
 from pathlib import Path
@@ -34,6 +35,7 @@ class WarmModule:
         self.workdir.mkdir(parents=True, exist_ok=True)
         self.log_dir = self.workdir / "ros_log"
         self._n = 0
+        self._pid: int | None = None
         req_r, self._req = os.pipe()
         self._rep, rep_w = os.pipe()
         senv = {**(os.environ if env is None else env), "ROS_LOG_DIR": str(self.log_dir)}
@@ -71,18 +73,23 @@ class WarmModule:
         req = {"args": list(map(str, args)), "env": dict(env), "cwd": str(cwd or os.getcwd()),
                "stdout": str(out), "stderr": str(err)}
         os.write(self._req, (json.dumps(req) + "\n").encode())
-        pid = self._reply(30.0)["pid"]
+        self._pid = pid = self._reply(30.0)["pid"]
         try:
             status = self._reply(timeout)["status"]
         except subprocess.TimeoutExpired:
             os.kill(pid, signal.SIGKILL)
             self._reply(30.0)
+            self._pid = None
             raise
+        self._pid = None  # (left set if anything else interrupts the wait: close() kills the child)
         return subprocess.CompletedProcess([sys.executable, "-m", self.module, *req["args"]], status,
                                            self._warm("out") + out.read_text(),
                                            self._warm("err") + err.read_text())
 
     def close(self) -> None:
+        if self._pid is not None:  # a run interrupted (a test's timeout): its child must not outlive us
+            with contextlib.suppress(ProcessLookupError):
+                os.kill(self._pid, signal.SIGKILL)
         os.close(self._req)  # the server ends at EOF
         try:
             self._proc.wait(timeout=30)
