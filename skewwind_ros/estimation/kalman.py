@@ -32,7 +32,6 @@ from dataclasses import dataclass
 
 import numpy as np
 import scipy.linalg as sla
-from scipy.stats import chi2
 
 from skewwind_ros.estimation.model import EstimatorModel, check_detectability
 
@@ -163,6 +162,7 @@ def prior_update(model: EstimatorModel, y: np.ndarray, channels: np.ndarray,
 def nis_band(dof: int, confidence: float = 0.99) -> tuple[float, float]:
     """Two-sided chi-square band of a sum of normalised innovations squared with ``dof`` degrees of
     freedom (window length x channels): ``(lo, hi)``."""
+    from scipy.stats import chi2  # lazy: 0.3 s at the import of every node and CLI; one call per band
     a = 0.5 * (1.0 - confidence)
     return float(chi2.ppf(a, dof)), float(chi2.ppf(1.0 - a, dof))
 

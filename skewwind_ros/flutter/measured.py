@@ -78,7 +78,6 @@ import math
 from typing import Any
 
 import numpy as np
-from scipy import optimize, stats
 
 from skewwind_ros.flutter.measured_plot import plot_measured
 
@@ -457,6 +456,7 @@ def extrapolate(U, y, y_std, *, indicator: str = "damping", variable: str = "U",
     chi2 = float(np.sum(w * (y - X @ coef) ** 2))
     res.birge = chi2 / dof
     cov = cov * max(1.0, res.birge)
+    from scipy import stats  # lazy: 0.4 s with scipy.optimize at every node's start; used per fit only
     tq = float(stats.t.ppf(0.5 + 0.5 * level, dof))
     res.coef, res.cov, res.t_quantile = coef, cov, tq
     U_far = U_search_max if U_search_max is not None else 2.0 * max_ratio * U_top
@@ -465,6 +465,7 @@ def extrapolate(U, y, y_std, *, indicator: str = "damping", variable: str = "U",
 
 def _crossing(res: MeasuredMargin, U_top: float, U_far: float, max_ratio: float) -> MeasuredMargin:
     """Point estimate and Fieller set of the fitted indicator's zero crossing above the data."""
+    from scipy import optimize  # lazy: see the fit's scipy.stats import
     tq = res.t_quantile
     d = np.polynomial.polynomial.polyder(res.coef)
     x_top = U_top if res.variable == "U" else U_top ** 2
