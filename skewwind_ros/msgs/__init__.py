@@ -24,7 +24,8 @@ Public names
 ``TABLES`` (topic -> :class:`TableLayout`), ``table_to_cloud``, ``cloud_to_table``, ``stamp_from_ns``,
 ``ns_from_stamp``, ``vector3_stamped``, ``vector3_from_msg``, ``imu_from_accel``, ``accel_from_imu``,
 ``point_stamped``, ``point_from_msg``, ``diagnostic_status``, ``diagnostic_array``, ``diagnostic_values``,
-``clock_msg``, ``json_string``, ``transform_stamped``, ``pose_array``, ``polar_cloud``, ``polar_from_cloud``.
+``clock_msg``, ``json_string``, ``transform_stamped``, ``pose_array``, ``polar_cloud``, ``polar_from_cloud``;
+``LocalTable`` and ``local_table`` (the composed mode's in-process hand-over of a table, no bytes).
 """
 
 from __future__ import annotations
@@ -58,7 +59,7 @@ __all__ = [
     "vector3_stamped", "vector3_from_msg", "imu_from_accel", "accel_from_imu", "point_stamped",
     "point_from_msg", "diagnostic_status", "diagnostic_array", "diagnostic_values", "clock_msg",
     "json_string", "transform_stamped", "pose_array", "polar_cloud", "polar_from_cloud", "OK", "WARN",
-    "ERROR", "STALE",
+    "ERROR", "STALE", "LocalTable", "local_table",
 ]
 
 OK = DiagnosticStatus.OK
@@ -152,14 +153,17 @@ def _set_data(m: PointCloud2, a: np.ndarray) -> None:
         m._data = buf
 
 
-def cloud_to_table(msg: PointCloud2, fields: Sequence[str] | None = None, width: int | None = None,
-                   frame_id: str | None = None) -> np.ndarray:
+def cloud_to_table(msg: PointCloud2 | LocalTable, fields: Sequence[str] | None = None,
+                   width: int | None = None, frame_id: str | None = None) -> np.ndarray:
     """Unpack a PointCloud2 written by :func:`table_to_cloud` into a (T, N, C) float64 array.
 
     Raises ValueError naming the problem when the layout differs from what is expected (field names, item
     count ``width``, ``frame_id``), when the byte count is inconsistent, or when a value is NaN/inf.
-    The array is a read-only view of the message's bytes (copy it to modify it).
+    The array is a read-only view of the message's bytes (copy it to modify it). A :class:`LocalTable` (the
+    composed mode's in-process hand-over) gives its read-only table after the same layout checks.
     """
+    if isinstance(msg, LocalTable):
+        return _local_to_table(msg, fields, width, frame_id)
     names = tuple(f.name for f in msg.fields)
     if fields is not None and names != tuple(fields):
         raise ValueError(f"fields {list(names)} differ from the expected {list(fields)}")
@@ -335,3 +339,74 @@ def polar_from_cloud(msg: PointCloud2) -> dict[str, np.ndarray]:
         raise ValueError(f"polar fields {list(names)} differ from {list(_POLAR_FIELDS)}")
     a = np.frombuffer(msg.data, dtype="<f8").reshape(-1, 3)
     return {n: a[:, k].copy() for k, n in enumerate(_POLAR_FIELDS)}
+
+
+# ------------------------------------------------------------------------------ in-process hand-over
+class _Stamp:
+    """The ``sec``/``nanosec`` of a stamp (what :func:`ns_from_stamp` reads), without a message object."""
+
+    __slots__ = ("sec", "nanosec")
+
+    def __init__(self, t_ns: int):
+        self.sec, self.nanosec = divmod(t_ns, _NS)
+
+
+class _LocalHeader:
+    __slots__ = ("stamp", "frame_id")
+
+    def __init__(self, t_ns: int, frame_id: str):
+        self.stamp, self.frame_id = _Stamp(t_ns), frame_id
+
+
+class LocalTable:
+    """A batched table handed between the stages of one process (the composed mode,
+    :mod:`skewwind_ros.nodes.intra`): what a :func:`table_to_cloud` PointCloud2 carries (``header.stamp``,
+    ``header.frame_id``, ``height``, ``width``, the field names) with the values as a read-only (T, N, C)
+    float64 array instead of bytes. Built by :func:`local_table`, read by :func:`cloud_to_table`;
+    :meth:`to_cloud` packs it into the PointCloud2 that :func:`table_to_cloud` gives for the same table
+    (byte for byte).
+    """
+
+    __slots__ = ("table", "fields", "header", "height", "width", "_t_ns")
+
+    def __init__(self, table: np.ndarray, fields: tuple[str, ...], t_ns: int, frame_id: str):
+        self.table, self.fields, self._t_ns = table, fields, t_ns
+        self.header = _LocalHeader(t_ns, frame_id)
+        self.height, self.width = table.shape[0], table.shape[1]
+
+    def to_cloud(self) -> PointCloud2:
+        """The PointCloud2 of this table (:func:`table_to_cloud`)."""
+        return table_to_cloud(self.table, self.fields, self._t_ns, self.header.frame_id)
+
+
+def local_table(table: np.ndarray, fields: Sequence[str], t_ns: int, frame_id: str) -> LocalTable:
+    """A :class:`LocalTable` of a (T, N, C) table: the checks of :func:`table_to_cloud` (shape, finite
+    values: the same ValueError), the values copied once (the producer may reuse its array) into a read-only
+    float64 array; ``t_ns`` [ns] the stamp of the first row."""
+    fields = tuple(fields)
+    a = np.array(table, dtype="<f8", order="C")  # a copy, always
+    if a.ndim != 3 or a.shape[2] != len(fields):
+        raise ValueError(f"table must have shape (T, N, {len(fields)}) for fields {list(fields)}, "
+                         f"got {a.shape}")
+    if not _all_finite(a):
+        bad = np.argwhere(~np.isfinite(a))[0]
+        raise ValueError(f"table has a non-finite value at (row, item, field)=({bad[0]}, {bad[1]}, "
+                         f"{fields[bad[2]]!r}); refusing to publish NaN/inf")
+    t_ns = int(t_ns)
+    if t_ns < 0:
+        raise ValueError(f"stamp must be non-negative, got t_ns={t_ns}")
+    a.flags.writeable = False  # one object may serve several in-process subscribers
+    return LocalTable(a, fields, t_ns, frame_id)
+
+
+def _local_to_table(msg: LocalTable, fields: Sequence[str] | None, width: int | None,
+                    frame_id: str | None) -> np.ndarray:
+    """:func:`cloud_to_table` of a :class:`LocalTable`: the same layout checks and errors (its values were
+    checked finite when it was built)."""
+    if fields is not None and msg.fields != tuple(fields):
+        raise ValueError(f"fields {list(msg.fields)} differ from the expected {list(fields)}")
+    if width is not None and msg.width != width:
+        raise ValueError(f"wrong array size: width {msg.width} items, expected {width}")
+    if frame_id is not None and msg.header.frame_id != frame_id:
+        raise ValueError(f"wrong frame {msg.header.frame_id!r}, expected {frame_id!r}")
+    return msg.table

@@ -29,6 +29,7 @@ from rclpy.clock import Clock, ClockType
 from skewwind_ros import msgs
 from skewwind_ros.contract import FORCE_TOPIC, MOTION_TOPIC, WIND_TOPIC
 from skewwind_ros.msgs import PointCloud2, qos
+from skewwind_ros.nodes.intra import publish_table
 from skewwind_ros.nodes.lockstep import Readiness
 from skewwind_ros.nodes.parameters import param
 from skewwind_ros.nodes.runtime import run_nodes
@@ -89,7 +90,7 @@ class AeroForcesNode(TwinNode):
             self.health.fault("forces", f"implausible force at t={t0_ns} ns: {v.reason}: step skipped",
                               {"stamp_ns": t0_ns}, error=True)
             return False
-        self.pub.publish(msgs.table_to_cloud(F, msgs.TABLES[FORCE_TOPIC].fields, t0_ns, "bridge"))
+        publish_table(self.pub, FORCE_TOPIC, F, t0_ns, "bridge")
         self.output_resumed()
         return True
 

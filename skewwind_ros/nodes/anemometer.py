@@ -43,6 +43,7 @@ from rosgraph_msgs.msg import Clock as ClockMsg
 from skewwind_ros import msgs
 from skewwind_ros.contract import BATCH_TOPIC, CLOCK_TOPIC, MOTION_TOPIC, WIND_TOPIC, sensor_topic
 from skewwind_ros.msgs import PointCloud2, Vector3Stamped, qos
+from skewwind_ros.nodes.intra import publish_table
 from skewwind_ros.nodes.lockstep import ReadyWatcher
 from skewwind_ros.nodes.parameters import param
 from skewwind_ros.nodes.runtime import run_nodes
@@ -190,13 +191,12 @@ class AnemometerNode(TwinNode):
             self.health.fault("field", f"error building the field for t={t0_ns * 1e-9:.3f} s from the "
                               f"measured samples ({type(exc).__name__}: {exc}): field held at the configured "
                               "mean wind, no turbulence, for this block", error=True)
-            self.pub_wind.publish(msgs.table_to_cloud(self.wind.held_field(n), msgs.TABLES[WIND_TOPIC].fields,
-                                                      t0_ns, "bridge"))
+            publish_table(self.pub_wind, WIND_TOPIC, self.wind.held_field(n), t0_ns, "bridge")
 
     def _release_simulated(self, n: int, t0_ns: int) -> None:
         anem, field = self.wind.next_block(n)
         # the element field first: it is what the pipeline waits for
-        self.pub_wind.publish(msgs.table_to_cloud(field, msgs.TABLES[WIND_TOPIC].fields, t0_ns, "bridge"))
+        publish_table(self.pub_wind, WIND_TOPIC, field, t0_ns, "bridge")
         self.pub_batch.publish(msgs.table_to_cloud(anem, msgs.TABLES[BATCH_TOPIC].fields, t0_ns, "enu"))
         if self.per_sample:
             for k in range(n):
@@ -211,13 +211,12 @@ class AnemometerNode(TwinNode):
         if self.cond is not None:
             r = self.cond.push(self.measured, t0_ns, n, self.dt_ns, self.health)
             if r is not None:
-                self.pub_wind.publish(msgs.table_to_cloud(r[1], msgs.TABLES[WIND_TOPIC].fields, r[0],
-                                                          "bridge"))
+                publish_table(self.pub_wind, WIND_TOPIC, r[1], r[0], "bridge")
             else:
                 return
         else:
             field = self.wind.field_from_measured(self.measured, t0_ns, n, self.dt_ns, self.health)
-            self.pub_wind.publish(msgs.table_to_cloud(field, msgs.TABLES[WIND_TOPIC].fields, t0_ns, "bridge"))
+            publish_table(self.pub_wind, WIND_TOPIC, field, t0_ns, "bridge")
         self.output_resumed()  # after a restart: the restart WARN clears 10 s after the first output
 
     def _on_measured(self, sid: str, m: Vector3Stamped) -> None:

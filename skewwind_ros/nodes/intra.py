@@ -14,10 +14,13 @@ end inside the process (``/skewwind/wind/elements``, ``/skewwind/forces/elements
 * the queue is drained between executor callbacks for up to 5 ms at a time (``runtime.spin``): timers,
   /clock and outside topics keep being served during a long lockstep run.
 
-Received tables are read-only views of the message (``msgs.cloud_to_table``), so one message object can
-serve several subscribers. A publisher outside the process on one of these topics is not received in the
-composed mode (the in-process producer owns the stream); the subscribing node names it on /diagnostics
-(item ``composed``).
+Tables are handed over without bytes: the producers publish through :func:`publish_table`, which gives the
+in-process subscribers a :class:`skewwind_ros.msgs.LocalTable` (the table copied once, read-only, with the
+stamp, frame and fields; ``msgs.cloud_to_table`` reads it as it reads a PointCloud2) and packs the
+PointCloud2 (``msgs.table_to_cloud``, the same bytes as with separate processes) only when something outside
+the process subscribes. Received tables are read-only, so one object can serve several subscribers.
+A publisher outside the process on one of these topics is not received in the composed mode (the
+in-process producer owns the stream); the subscribing node names it on /diagnostics (item ``composed``).
 """
 
 from __future__ import annotations
@@ -25,6 +28,7 @@ from __future__ import annotations
 from collections import deque
 from collections.abc import Callable, Iterable
 
+from skewwind_ros import msgs
 from skewwind_ros.contract import FORCE_TOPIC, MOTION_TOPIC, WIND_TOPIC
 
 #: the streams handed over in-process by the composed mode (producer and consumers both in the process)
@@ -98,6 +102,15 @@ class LocalPublisher:
             self.pub.publish(msg)
         self.reg.deliver(self.topic, msg)
 
+    def publish_table(self, table, t_ns: int, frame_id: str) -> None:
+        """A (T, N, C) table of this stream: a :class:`~skewwind_ros.msgs.LocalTable` to the in-process
+        subscribers, its PointCloud2 (packed here, byte for byte ``msgs.table_to_cloud``) to the middleware
+        only when something outside subscribes. ValueError as ``msgs.table_to_cloud`` (nothing is sent)."""
+        lt = msgs.local_table(table, msgs.TABLES[self.topic].fields, t_ns, frame_id)
+        if self.pub.get_subscription_count() > 0:
+            self.pub.publish(lt.to_cloud())
+        self.reg.deliver(self.topic, lt)
+
     def get_subscription_count(self) -> int:
         """Matched subscribers: the outside ones (middleware) plus the in-process ones."""
         return self.pub.get_subscription_count() + self.reg.local_subscribers(self.topic)
@@ -116,3 +129,13 @@ class LocalSubscription:
     def outside_publishers(self) -> int:
         """Publishers of the topic outside this process (not received in the composed mode)."""
         return max(0, self.node.count_publishers(self.topic) - self.reg.local_publishers(self.topic))
+
+
+def publish_table(pub, topic: str, table, t_ns: int, frame_id: str) -> None:
+    """Publish a (T, N, C) table of ``topic`` (layout ``msgs.TABLES[topic]``, first row stamped ``t_ns``
+    [ns]) on a stream publisher: in the composed mode handed over without packing
+    (:meth:`LocalPublisher.publish_table`), otherwise as the PointCloud2 of ``msgs.table_to_cloud``."""
+    if isinstance(pub, LocalPublisher):
+        pub.publish_table(table, t_ns, frame_id)
+    else:
+        pub.publish(msgs.table_to_cloud(table, msgs.TABLES[topic].fields, t_ns, frame_id))

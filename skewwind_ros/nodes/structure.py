@@ -64,6 +64,7 @@ from skewwind_ros.contract import (
     sensor_topic,
 )
 from skewwind_ros.msgs import Imu, PointCloud2, PointStamped, PoseArray, String, TransformStamped, qos
+from skewwind_ros.nodes.intra import publish_table
 from skewwind_ros.nodes.lockstep import Readiness
 from skewwind_ros.nodes.parameters import param
 from skewwind_ros.nodes.runtime import run_nodes
@@ -297,14 +298,13 @@ class StructureNode(TwinNode):
             return
         n = F.shape[0]
         t_last = t0 + (n - 1) * self.dt_ns
-        motion = msgs.table_to_cloud(out.motion[None], msgs.TABLES[MOTION_TOPIC].fields, t_last, "bridge")
         if self.mode == "lockstep" or self.cfg.aero.mode == "nonlinear":
             # motion first: the critical path of the non-linear loop and the lockstep completion signal
-            self.pub_motion.publish(motion)
+            publish_table(self.pub_motion, MOTION_TOPIC, out.motion[None], t_last, "bridge")
             self._publish_sensors(out.sensors, t0)
         else:  # live linear: the prediction first (latency); motion only for observers
             self._publish_sensors(out.sensors, t0)
-            self.pub_motion.publish(motion)
+            publish_table(self.pub_motion, MOTION_TOPIC, out.motion[None], t_last, "bridge")
         if self.mode == "live":  # age of the block's newest sample when its prediction went out
             mono = time.monotonic()
             self._first_out = self._first_out or mono

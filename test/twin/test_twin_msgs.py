@@ -86,3 +86,77 @@ def test_polar_keeps_inf_and_rejects_nan():
 def test_diagnostic_values_are_strings_with_inf():
     s = msgs.diagnostic_status(FLUTTER_STATUS_NAME, msgs.WARN, "x", {"margin": float("inf"), "ok": True})
     assert msgs.diagnostic_values(s) == {"margin": "inf", "ok": "true"}
+
+
+def test_local_table_reads_as_its_cloud_and_packs_to_the_same_bytes():
+    """The composed mode's in-process hand-over (msgs.local_table): cloud_to_table gives the table of the
+    PointCloud2 that table_to_cloud makes (bit for bit, read-only, a copy of the producer's array), and its
+    PointCloud2 serialises to the very bytes of table_to_cloud's."""
+    rng = np.random.default_rng(1)
+    a = rng.standard_normal((3, 5, 6))
+    fields = msgs.TABLES[FORCE_TOPIC].fields
+    lt = msgs.local_table(a, fields, 1_500_000_001, "bridge")
+    ref = msgs.table_to_cloud(a, fields, 1_500_000_001, "bridge")
+    got = msgs.cloud_to_table(lt, fields, 5, "bridge")
+    assert np.array_equal(got, msgs.cloud_to_table(ref, fields, 5, "bridge")) and not got.flags.writeable
+    a[0, 0, 0] = 99.0  # the producer reuses its array: the handed-over table keeps the published values
+    assert got[0, 0, 0] != 99.0
+    assert msgs.ns_from_stamp(lt.header.stamp) == 1_500_000_001 and (lt.height, lt.width) == (3, 5)
+    assert serialize_message(lt.to_cloud()) == serialize_message(ref)
+
+
+@pytest.mark.parametrize(("kw", "match"), [
+    ({"width": 4}, "wrong array size"),
+    ({"frame_id": "enu"}, "wrong frame"),
+    ({"fields": ("a", "b", "c")}, "fields"),
+])
+def test_local_table_names_layout_problems_as_a_cloud(kw, match):
+    lt = msgs.local_table(np.ones((2, 3, 3)), ("u", "v", "w"), 0, "bridge")
+    args = {"fields": ("u", "v", "w"), "width": 3, "frame_id": "bridge"} | kw
+    with pytest.raises(ValueError, match=match):
+        msgs.cloud_to_table(lt, **args)
+
+
+def test_local_table_refuses_what_table_to_cloud_refuses():
+    a = np.zeros((2, 3, 3))
+    a[1, 2, 1] = np.inf
+    with pytest.raises(ValueError, match=r"\(1, 2, 'v'\)"):
+        msgs.local_table(a, ("u", "v", "w"), 0, "bridge")
+    with pytest.raises(ValueError, match="shape"):
+        msgs.local_table(np.zeros((2, 3)), ("u", "v", "w"), 0, "bridge")
+    with pytest.raises(ValueError, match="non-negative"):
+        msgs.local_table(np.zeros((1, 3, 3)), ("u", "v", "w"), -1, "bridge")
+
+
+def test_intra_publish_table_hands_over_arrays_and_packs_only_for_outside_subscribers():
+    """nodes.intra.publish_table: in-process subscribers get a LocalTable in publish order; the middleware
+    publisher gets table_to_cloud's PointCloud2 only while it has a subscriber outside the process."""
+    from skewwind_ros.nodes import intra
+
+    class Pub:  # a middleware publisher's stand-in
+        def __init__(self):
+            self.subs, self.sent = 0, []
+
+        def get_subscription_count(self):
+            return self.subs
+
+        def publish(self, m):
+            self.sent.append(m)
+
+    reg, mw, got = intra.IntraProcess(), Pub(), []
+    pub = reg.publisher(mw, FORCE_TOPIC)
+    reg.subscription(None, FORCE_TOPIC, got.append)
+    fields = msgs.TABLES[FORCE_TOPIC].fields
+    a = np.arange(12.0).reshape(1, 2, 6)
+    intra.publish_table(pub, FORCE_TOPIC, a, 7, "bridge")
+    mw.subs = 1
+    intra.publish_table(pub, FORCE_TOPIC, a + 1, 8, "bridge")
+    assert reg.drain() == 2
+    assert [isinstance(m, msgs.LocalTable) for m in got] == [True, True]
+    assert [msgs.ns_from_stamp(m.header.stamp) for m in got] == [7, 8]
+    assert np.array_equal(msgs.cloud_to_table(got[1], fields, 2, "bridge"), a + 1)
+    assert len(mw.sent) == 1
+    assert serialize_message(mw.sent[0]) == serialize_message(msgs.table_to_cloud(a + 1, fields, 8, "bridge"))
+    plain = Pub()  # not composed: a plain publisher gets the PointCloud2
+    intra.publish_table(plain, FORCE_TOPIC, a, 9, "bridge")
+    assert serialize_message(plain.sent[0]) == serialize_message(msgs.table_to_cloud(a, fields, 9, "bridge"))
