@@ -157,8 +157,20 @@ def _squares_below(s: np.ndarray, limit: float) -> bool:
     return bool(s.size and s.max() <= limit * limit * (1.0 - 1e-12))
 
 
+#: the all-passed verdict per row count (read-only ``ok``, shared): the common case of every gate, built
+#: once per count instead of per call (up to 256 counts kept)
+_ALL_PASSED: dict[int, Verdict] = {}
+
+
 def _all_passed(n: int) -> Verdict:
-    return Verdict(np.ones(n, bool), "")
+    v = _ALL_PASSED.get(n)
+    if v is None:
+        ok = np.ones(n, bool)
+        ok.flags.writeable = False
+        v = Verdict(ok, "")
+        if len(_ALL_PASSED) < 256:
+            _ALL_PASSED[n] = v
+    return v
 
 
 def _nonfinite(a: np.ndarray) -> tuple[np.ndarray, np.ndarray, str]:
