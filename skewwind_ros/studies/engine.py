@@ -39,6 +39,7 @@ from __future__ import annotations
 from collections.abc import Callable
 from dataclasses import dataclass, field
 import hashlib
+import logging
 import multiprocessing
 from multiprocessing import forkserver
 import os
@@ -266,6 +267,39 @@ def _own_session() -> int:
         return 0
 
 
+async def _stop_heartbeat(dask_worker, wait_s: float = 10.0) -> bool:
+    """Run in each worker of the embedded cluster before it closes: stop the worker's heartbeat to the
+    scheduler and wait (at most ``wait_s`` [s]) until no heartbeat waits for the scheduler's reply; True if
+    none does.
+
+    Dask's ``Worker.close`` stops the heartbeat's periodic callback but then closes the worker's connection
+    pool under a heartbeat still waiting for its reply (the scheduler runs in the client's process and, on a
+    loaded machine, answers late): the worker logged ``ERROR Failed to communicate with scheduler during
+    heartbeat`` with a ``CommClosedError: ... Stream is closed`` traceback at a normal end of a study,
+    although every case was done (the scheduler itself closes only after the workers, SpecCluster closes
+    them first). Stopped and drained here, the worker has nothing in flight when it closes. The heartbeat's
+    only business at the end of a study is liveness; a worker that dies now is still removed by its nanny."""
+    import asyncio  # lazy: runs in a worker
+
+    pc = dask_worker.periodic_callbacks.get("heartbeat")
+    if pc is not None:
+        pc.stop()
+    addr = dask_worker.scheduler.address
+    t_end = time.monotonic() + wait_s
+    while dask_worker.rpc.occupied.get(addr) and time.monotonic() < t_end:  # a heartbeat in flight
+        await asyncio.sleep(0.01)
+    return not dask_worker.rpc.occupied.get(addr)
+
+
+def _quiet_workers(client) -> None:
+    """:func:`_stop_heartbeat` on every worker of the embedded cluster before it closes (best effort: a
+    worker that left, or a scheduler already gone, changes nothing of the close that follows)."""
+    try:
+        client.run(_stop_heartbeat, on_error="ignore")
+    except Exception:  # noqa: BLE001 - the close that follows handles what is left
+        pass
+
+
 def _run_dask(client, payload: dict, batches: list[list], n_workers: int, write: _Writer) -> None:
     """Batches on the cluster, at most ``2 n_workers`` in flight (module docstring)."""
     from dask.distributed import as_completed  # lazy: Dask only on clusters
@@ -340,6 +374,7 @@ class _LocalStart(threading.Thread):
         super().__init__(name="study-cluster-start", daemon=True)
         self.n_workers = n_workers
         self.cluster = self.client = self.error = None
+        self.watch = _WorkerWatch()
 
     def run(self) -> None:
         try:
@@ -348,6 +383,7 @@ class _LocalStart(threading.Thread):
             self.cluster = LocalCluster(n_workers=self.n_workers, threads_per_worker=1, processes=True,
                                         dashboard_address=None, host="127.0.0.1", env=dict(WORKER_ENV),
                                         silence_logs=40)
+            self.watch.attach(self.cluster.scheduler)
             self.client = Client(self.cluster)
             self.client.run(_own_session)
         except BaseException as exc:  # noqa: BLE001 - re-raised in the calling thread by result()
@@ -363,9 +399,65 @@ class _LocalStart(threading.Thread):
 
     def close(self) -> None:
         self.join()
+        self.watch.closing = True
+        self.watch.detach()
         for x in (self.client, self.cluster):
             if x is not None:
                 x.close()
+
+
+#: the scheduler's stimulus of a worker's removal, in words
+_LOSS_REASON = {"handle-worker-cleanup": "its connection broke: the process died or the network failed",
+                "worker-died": "its process died", "check-worker-ttl": "no heartbeat within the worker TTL"}
+
+
+class _WorkerWatch(logging.Filter):
+    """The embedded cluster's lost workers, reported once each in one line on stderr (the study goes on:
+    Dask reruns the worker's batches elsewhere and the nanny starts a new worker).
+
+    :meth:`attach` adds a scheduler plugin (its ``remove_worker`` hook: a worker removed before the study
+    closes, ``closing``, was lost: killed, crashed, or its connection broke; the reason from the scheduler's
+    stimulus, :data:`_LOSS_REASON`) and filters the scheduler's logger:
+    after a loss, its ``ERROR Couldn't gather keys: {...: 'processing'}`` (the client asked for a batch the
+    lost worker held; the client reschedules it, and a batch that cannot be computed still reaches the study
+    as that batch's error) is the same event told again and dropped."""
+
+    def __init__(self, stream=None):
+        super().__init__()
+        self.stream, self.closing, self.lost = stream, False, 0
+        self._logger = None
+
+    def attach(self, scheduler) -> None:
+        from distributed.diagnostics.plugin import SchedulerPlugin  # lazy: Dask only on clusters
+
+        watch = self
+
+        class _Plugin(SchedulerPlugin):
+            name = "skewwind-worker-watch"
+
+            def remove_worker(self, scheduler, worker, *, stimulus_id=None, **kwargs):
+                watch.removed(worker, stimulus_id)
+
+        scheduler.add_plugin(_Plugin())
+        self._logger = logging.getLogger("distributed.scheduler")
+        self._logger.addFilter(self)
+
+    def detach(self) -> None:
+        if self._logger is not None:
+            self._logger.removeFilter(self)
+            self._logger = None
+
+    def removed(self, worker: str, stimulus_id: str | None) -> None:
+        if self.closing:
+            return
+        self.lost += 1
+        why = (stimulus_id or "").rstrip("0123456789.-")
+        why = _LOSS_REASON.get(why, why or "reason unknown")
+        print(f"study: worker {worker} lost ({why}); its batches are computed again on the other workers",
+              file=self.stream or sys.stderr, flush=True)
+
+    def filter(self, record: logging.LogRecord) -> bool:
+        return not (self.lost and str(record.msg).startswith("Couldn't gather keys"))
 
 
 def _compute_while(alive: Callable[[], bool], payload: dict, todo: list, size: int, write: _Writer) -> int:
@@ -408,7 +500,7 @@ def _run_cluster(spec, store, todo, skipped, payload, write, t0, scheduler, n_wo
     import dask
     from dask.distributed import Client
 
-    cluster = None
+    cluster = watch = None
     n_local = 0
     local_s = 0.0
     if scheduler is None:
@@ -425,6 +517,7 @@ def _run_cluster(spec, store, todo, skipped, payload, write, t0, scheduler, n_wo
                 n_local = _compute_while(starting.is_alive, payload, todo, max(1, size // 4), write)
                 local_s = write.task_seconds
             cluster, client = starting.result()
+            watch = starting.watch
         except BaseException:
             starting.close()
             raise
@@ -450,9 +543,13 @@ def _run_cluster(spec, store, todo, skipped, payload, write, t0, scheduler, n_wo
         except Exception:  # noqa: BLE001 - a measurement only; a worker may have left
             rss, cpu = {}, {}
     finally:
+        if cluster is not None:
+            watch.closing = True
+            _quiet_workers(client)
         client.close()
         if cluster is not None:
             cluster.close()
+            watch.detach()
     store.consolidate()
     return RunSummary(len(todo) + skipped, skipped, write.done, write.failed, time.perf_counter() - t0,
                       engine, write.task_seconds, size, rss, t_start, write.task_cpu_s, cpu, n_local, local_s)

@@ -284,6 +284,68 @@ def test_two_cluster_runs_in_a_fresh_process(tmp_path):
     assert r.returncode == 0 and "two runs ok" in r.stdout, r.stderr[-2000:]
 
 
+_QUIET = """
+import asyncio, os, signal, sys
+from distributed.scheduler import Scheduler
+from skewwind_ros.studies import Store, run_study, study_from_mapping
+
+_init = Scheduler.__init__
+
+
+def _slow_heartbeat_replies(self, *a, **k):
+    # the scheduler answers a worker's heartbeat after 2 s (it shares the client's process: under load it
+    # answers late). A worker heartbeats every 0.5 s once the last one was answered: a heartbeat of each
+    # worker is in flight ~90 % of the time, so one of the two is in flight at the close in ~99 % of runs
+    _init(self, *a, **k)
+    reply = self.handlers["heartbeat_worker"]
+
+    async def slow(**kw):
+        await asyncio.sleep(2.0)
+        return reply(**kw)
+    self.handlers["heartbeat_worker"] = slow
+
+
+Scheduler.__init__ = _slow_heartbeat_replies
+if __name__ == "__main__":
+    spec = study_from_mapping({"study": {"n_modes": 2, "flutter": False}, "grid": {"bridge": ["bergsoysund"],
+                               "U_mps": [20.0, 30.0], "direction_deg": [0.0, 20.0, 180.0]}})
+    pids, killed = [], []
+
+    def progress(done, failed):
+        if sys.argv[2] == "kill" and done >= 1 and not killed:
+            os.kill(pids[0], signal.SIGKILL)
+            killed.append(pids[0])
+
+    s = run_study(spec, Store.open(sys.argv[1], spec), n_workers=2, batch_size=1, progress=progress,
+                  on_client=lambda c: pids.extend(c.run(os.getpid).values()), compute_while_starting=False)
+    print("done", s.done, "failed", s.failed, "killed", len(killed))
+"""
+
+
+@pytest.mark.parametrize("kill", ["none", "kill"])
+def test_cluster_shutdown_is_quiet(tmp_path, kill):
+    """A study on the embedded cluster ends without an ERROR or a traceback on stderr, also with a worker
+    killed (-9) mid-study, while a heartbeat of a worker is in flight at the close (the scheduler made slow to
+    answer): each worker logged "ERROR Failed to communicate with scheduler during heartbeat" with a
+    CommClosedError traceback when Dask's Worker.close closed its connections under that heartbeat, and
+    after the kill the scheduler "ERROR Couldn't gather keys" of the lost worker's batch). The lost worker
+    is reported once, in one line with the reason."""
+    pytest.importorskip("distributed")
+    import subprocess
+    import sys
+
+    f = tmp_path / "quiet.py"
+    f.write_text(_QUIET)
+    r = subprocess.run([sys.executable, str(f), str(tmp_path / "s"), kill], capture_output=True, text=True,
+                       timeout=300)
+    assert r.returncode == 0, r.stderr[-3000:]
+    assert f"done 6 failed 0 killed {int(kill == 'kill')}" in r.stdout, (r.stdout, r.stderr[-3000:])
+    noise = [ln for ln in r.stderr.splitlines() if "Traceback" in ln or "ERROR" in ln]
+    assert not noise, r.stderr[-3000:]
+    lost = [ln for ln in r.stderr.splitlines() if " lost (" in ln]  # a lost worker: one line, the reason
+    assert len(lost) == (kill == "kill") and all("its connection broke" in ln for ln in lost), r.stderr
+
+
 def _worker_state():
     return os.getsid(0), os.environ.get("MALLOC_TRIM_THRESHOLD_")
 
