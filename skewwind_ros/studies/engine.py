@@ -43,6 +43,7 @@ import logging
 import multiprocessing
 from multiprocessing import forkserver
 import os
+import signal
 import sys
 import threading
 import time
@@ -401,6 +402,8 @@ class _LocalStart(threading.Thread):
         self.join()
         self.watch.closing = True
         self.watch.detach()
+        if self.client is not None:
+            _quiet_workers(self.client)
         for x in (self.client, self.cluster):
             if x is not None:
                 x.close()
@@ -476,6 +479,13 @@ def start_forkserver() -> None:
     :data:`FORKSERVER_PRELOAD` imported and :data:`WORKER_ENV` (one BLAS thread) in its environment, which
     the workers forked from it inherit (numpy reads it at import). This process's environment is restored.
 
+    The server starts with SIGINT ignored (an exec keeps an ignored signal, and Python then installs no
+    KeyboardInterrupt handler), and so do the workers forked from it: a Ctrl-C at the terminal reaches the
+    whole foreground process group, and it killed the server in its 1-2 s preload (the nanny logged
+    ``ERROR Failed to start process`` with an ``EOFError`` traceback) or a worker just forked, before it
+    leaves the group (:func:`_own_session`; a traceback of its interrupted start). The client alone handles
+    Ctrl-C (it writes what is done and closes the cluster); the nannies stop their workers.
+
     Dask's nanny sets ``pre-spawn-environ`` variables in this process's environment before it starts a
     worker; a forked worker has the forkserver's environment instead, where the engine leaves none of them
     (:data:`QUIET_DASK` drops Dask's ``MALLOC_TRIM_THRESHOLD_``)."""
@@ -484,9 +494,13 @@ def start_forkserver() -> None:
     multiprocessing.get_context("forkserver").set_forkserver_preload(list(FORKSERVER_PRELOAD))
     saved = {k: os.environ.get(k) for k in WORKER_ENV}
     os.environ.update(WORKER_ENV)
+    main = threading.current_thread() is threading.main_thread()
+    sigint = signal.signal(signal.SIGINT, signal.SIG_IGN) if main else None
     try:
         forkserver.ensure_running()
     finally:
+        if main:
+            signal.signal(signal.SIGINT, sigint)
         for k, v in saved.items():
             if v is None:
                 os.environ.pop(k, None)

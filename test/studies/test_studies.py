@@ -315,20 +315,32 @@ if __name__ == "__main__":
         if sys.argv[2] == "kill" and done >= 1 and not killed:
             os.kill(pids[0], signal.SIGKILL)
             killed.append(pids[0])
+        if sys.argv[2] == "ctrl-c" and done >= 1 and not killed:  # while the cluster starts, mostly
+            killed.append(0)
+            os.killpg(os.getpgid(0), signal.SIGINT)  # a Ctrl-C: the foreground process group (own session)
 
+    interrupt = sys.argv[2] == "ctrl-c"
+    if interrupt:
+        try:
+            run_study(spec, Store.open(sys.argv[1], spec), n_workers=2, batch_size=4, progress=progress)
+        except KeyboardInterrupt:
+            print("interrupted")
+        progress = None
     s = run_study(spec, Store.open(sys.argv[1], spec), n_workers=2, batch_size=1, progress=progress,
                   on_client=lambda c: pids.extend(c.run(os.getpid).values()), compute_while_starting=False)
-    print("done", s.done, "failed", s.failed, "killed", len(killed))
+    print("done", s.skipped + s.done, "failed", s.failed, "killed", len(killed))
 """
 
 
-@pytest.mark.parametrize("kill", ["none", "kill"])
+@pytest.mark.parametrize("kill", ["none", "kill", "ctrl-c"])
 def test_cluster_shutdown_is_quiet(tmp_path, kill):
     """A study on the embedded cluster ends without an ERROR or a traceback on stderr, also with a worker
-    killed (-9) mid-study, while a heartbeat of a worker is in flight at the close (the scheduler made slow to
+    killed (-9) mid-study, and on Ctrl-C (SIGINT to the process group, mostly while the cluster starts; then
+    resumed), while a heartbeat of a worker is in flight at the close (the scheduler made slow to
     answer): each worker logged "ERROR Failed to communicate with scheduler during heartbeat" with a
     CommClosedError traceback when Dask's Worker.close closed its connections under that heartbeat, and
-    after the kill the scheduler "ERROR Couldn't gather keys" of the lost worker's batch). The lost worker
+    after the kill the scheduler "ERROR Couldn't gather keys" of the lost worker's batch; the Ctrl-C killed
+    the forkserver in its preload: "ERROR Failed to start process", EOFError). The lost worker
     is reported once, in one line with the reason."""
     pytest.importorskip("distributed")
     import subprocess
@@ -337,9 +349,10 @@ def test_cluster_shutdown_is_quiet(tmp_path, kill):
     f = tmp_path / "quiet.py"
     f.write_text(_QUIET)
     r = subprocess.run([sys.executable, str(f), str(tmp_path / "s"), kill], capture_output=True, text=True,
-                       timeout=300)
+                       timeout=300, start_new_session=True)
     assert r.returncode == 0, r.stderr[-3000:]
-    assert f"done 6 failed 0 killed {int(kill == 'kill')}" in r.stdout, (r.stdout, r.stderr[-3000:])
+    assert f"done 6 failed 0 killed {int(kill != 'none')}" in r.stdout, (r.stdout, r.stderr[-3000:])
+    assert ("interrupted" in r.stdout) == (kill == "ctrl-c"), r.stdout  # then resumed: the store complete
     noise = [ln for ln in r.stderr.splitlines() if "Traceback" in ln or "ERROR" in ln]
     assert not noise, r.stderr[-3000:]
     lost = [ln for ln in r.stderr.splitlines() if " lost (" in ln]  # a lost worker: one line, the reason
