@@ -284,6 +284,81 @@ def test_two_cluster_runs_in_a_fresh_process(tmp_path):
     assert r.returncode == 0 and "two runs ok" in r.stdout, r.stderr[-2000:]
 
 
+_QUIET = """
+import asyncio, os, signal, sys
+from distributed.scheduler import Scheduler
+from skewwind_ros.studies import Store, run_study, study_from_mapping
+
+_init = Scheduler.__init__
+
+
+def _slow_heartbeat_replies(self, *a, **k):
+    # the scheduler answers a worker's heartbeat after 2 s (it shares the client's process: under load it
+    # answers late). A worker heartbeats every 0.5 s once the last one was answered: a heartbeat of each
+    # worker is in flight ~90 % of the time, so one of the two is in flight at the close in ~99 % of runs
+    _init(self, *a, **k)
+    reply = self.handlers["heartbeat_worker"]
+
+    async def slow(**kw):
+        await asyncio.sleep(2.0)
+        return reply(**kw)
+    self.handlers["heartbeat_worker"] = slow
+
+
+Scheduler.__init__ = _slow_heartbeat_replies
+if __name__ == "__main__":
+    spec = study_from_mapping({"study": {"n_modes": 2, "flutter": False}, "grid": {"bridge": ["bergsoysund"],
+                               "U_mps": [20.0, 30.0], "direction_deg": [0.0, 20.0, 180.0]}})
+    pids, killed = [], []
+
+    def progress(done, failed):
+        if sys.argv[2] == "kill" and done >= 1 and not killed:
+            os.kill(pids[0], signal.SIGKILL)
+            killed.append(pids[0])
+        if sys.argv[2] == "ctrl-c" and done >= 1 and not killed:  # while the cluster starts, mostly
+            killed.append(0)
+            os.killpg(os.getpgid(0), signal.SIGINT)  # a Ctrl-C: the foreground process group (own session)
+
+    interrupt = sys.argv[2] == "ctrl-c"
+    if interrupt:
+        try:
+            run_study(spec, Store.open(sys.argv[1], spec), n_workers=2, batch_size=4, progress=progress)
+        except KeyboardInterrupt:
+            print("interrupted")
+        progress = None
+    s = run_study(spec, Store.open(sys.argv[1], spec), n_workers=2, batch_size=1, progress=progress,
+                  on_client=lambda c: pids.extend(c.run(os.getpid).values()), compute_while_starting=False)
+    print("done", s.skipped + s.done, "failed", s.failed, "killed", len(killed))
+"""
+
+
+@pytest.mark.parametrize("kill", ["none", "kill", "ctrl-c"])
+def test_cluster_shutdown_is_quiet(tmp_path, kill):
+    """A study on the embedded cluster ends without an ERROR or a traceback on stderr, also with a worker
+    killed (-9) mid-study, and on Ctrl-C (SIGINT to the process group, mostly while the cluster starts; then
+    resumed), while a heartbeat of a worker is in flight at the close (the scheduler made slow to
+    answer): each worker logged "ERROR Failed to communicate with scheduler during heartbeat" with a
+    CommClosedError traceback when Dask's Worker.close closed its connections under that heartbeat, and
+    after the kill the scheduler "ERROR Couldn't gather keys" of the lost worker's batch; the Ctrl-C killed
+    the forkserver in its preload: "ERROR Failed to start process", EOFError). The lost worker
+    is reported once, in one line with the reason."""
+    pytest.importorskip("distributed")
+    import subprocess
+    import sys
+
+    f = tmp_path / "quiet.py"
+    f.write_text(_QUIET)
+    r = subprocess.run([sys.executable, str(f), str(tmp_path / "s"), kill], capture_output=True, text=True,
+                       timeout=300, start_new_session=True)
+    assert r.returncode == 0, r.stderr[-3000:]
+    assert f"done 6 failed 0 killed {int(kill != 'none')}" in r.stdout, (r.stdout, r.stderr[-3000:])
+    assert ("interrupted" in r.stdout) == (kill == "ctrl-c"), r.stdout  # then resumed: the store complete
+    noise = [ln for ln in r.stderr.splitlines() if "Traceback" in ln or "ERROR" in ln]
+    assert not noise, r.stderr[-3000:]
+    lost = [ln for ln in r.stderr.splitlines() if " lost (" in ln]  # a lost worker: one line, the reason
+    assert len(lost) == (kill == "kill") and all("its connection broke" in ln for ln in lost), r.stderr
+
+
 def _worker_state():
     return os.getsid(0), os.environ.get("MALLOC_TRIM_THRESHOLD_")
 
