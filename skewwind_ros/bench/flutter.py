@@ -17,6 +17,8 @@
    (``itflutter_cont_naive`` on the same modes and derivatives, run in its own interpreter: wawi needs
    numpy < 2.4; ``--wawi-python PY`` uses an interpreter that has it, ``--wawi-venv DIR`` creates one there
    with pip, about 3 min and 1.4 GB once; without either the wawi column is left out and says so).
+5. ``--measured-twin`` (only this row): issue 15's measured flutter margin on bags the twin generated, scored
+   against the flutter solver's U_cr over 20 seeds (:mod:`skewwind_ros.bench._flutter_twin`).
 
 All runs use one BLAS thread (threadpoolctl) because the machine is shared: timings are noisy, the ratios
 and the agreement of the results are the claims. Medians of repeats are printed.
@@ -428,7 +430,20 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--wawi-python", help="a Python interpreter with wawi 0.0.19 (numpy < 2.4) for row [4]")
     ap.add_argument("--wawi-venv", help="a directory for a wawi venv (created with pip if missing)")
     ap.add_argument("--only-iabse", action="store_true", help="run only row [4]")
+    ap.add_argument("--measured-twin", action="store_true",
+                    help="only the measured flutter margin on twin-generated bags (issue 15; "
+                         "skewwind_ros/bench/_flutter_twin.py): seeds, coverage, median half-width, met")
+    ap.add_argument("--seeds", type=int, default=20, help="--measured-twin: seeds (default 20; --quick 2)")
+    ap.add_argument("--jobs", type=int, default=1, help="--measured-twin: worker processes (default 1)")
+    ap.add_argument("--docs-out", help="--measured-twin: append every record's tracker windows (JSON lines)")
+    ap.add_argument("--docs-in", help="--measured-twin: score the windows a --docs-out run wrote (no twin)")
     a = ap.parse_args(argv)
+    if a.measured_twin:
+        from skewwind_ros.bench import _flutter_twin  # lazy: rclpy (the bag writer) only for this row
+
+        _flutter_twin.run(seeds=2 if a.quick else a.seeds, jobs=a.jobs, docs_out=a.docs_out,
+                           docs_in=a.docs_in)
+        return 0
     try:
         # lazy: optional dependency (ImportError below)
         from threadpoolctl import threadpool_limits

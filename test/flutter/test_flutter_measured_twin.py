@@ -1,0 +1,71 @@
+"""The measured flutter margin on data the twin generated (bench/_flutter_twin.py, reduced to one seed).
+
+The full check (``skewwind bench flutter --measured-twin``: 20 seeds, BENCHMARKS.md ``## flutter``) runs
+the in-process twin at 8 mean speeds, writes MCAP bags, reads them back into the modal tracker and scores
+``measured_margin`` against the solver's U_cr. Here: the truth itself (the flutter solver's U_cr of the
+twin's model equals the speed where the twin's own integrator loses its damping: two codes, one model),
+and one seed of the pipeline, whose windows must carry the mean speed they were generated at and the
+torsional damping of the twin's eigenvalues at that speed.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from skewwind_ros.bench import _flutter_twin as ft
+from skewwind_ros.flutter.measured import WindowEstimate, measured_margin
+
+
+@pytest.fixture(scope="module")
+def model(tmp_path_factory) -> tuple[Path, Path]:
+    return ft.write_model(tmp_path_factory.mktemp("margin_twin"))
+
+
+def test_the_solver_u_cr_is_where_the_twin_loses_its_damping(model):
+    """flutter_margin_now (flutter package, 3D quasi-steady) and the eigenvalues of the twin's integrator
+    matrices (structure stage: K + K_AE, C + C_AE) give one flutter speed: MEASURED 39.275 m/s both,
+    f 0.260 Hz. The torsional damping falls from 0.50 % (still air), the heave damping rises (quasi-steady
+    lift)."""
+    _bridge, tmpl = model
+    U_cr, f_cr = ft.solver_u_cr(tmpl)
+    U_zero = ft.twin_u_zero(tmpl, 2 * U_cr)
+    assert U_cr == pytest.approx(39.275, abs=0.05)
+    assert U_zero == pytest.approx(U_cr, rel=1e-3)
+    zeta_min, f, z = ft.twin_min_damping(tmpl, U_cr)
+    assert abs(zeta_min) < 1e-4 and f[1] == pytest.approx(f_cr, rel=2e-3)
+    z_lo = ft.twin_min_damping(tmpl, 0.13 * U_cr)[2]
+    z_hi = ft.twin_min_damping(tmpl, 0.60 * U_cr)[2]
+    assert z_hi[1] < z_lo[1] < 0.0051 and z_hi[0] > z_lo[0] > 0.005
+
+
+def test_one_seed_through_twin_bag_and_tracker(model):
+    """Seed 0 at 4 of the bench's speeds (13 .. 60 % of U_cr), three 2-hour windows each: every window is
+    tagged with its generated mean speed (within 3 %, turbulence I_u 14 %) and direction, the tracker finds
+    both modes, and the identified torsional frequency and damping follow the twin's own eigenvalues (the
+    damping within 3 of its jackknife standard uncertainties in >= 80 % of the windows)."""
+    bridge, tmpl = model
+    U_cr, _f = ft.solver_u_cr(tmpl)
+    speeds = np.array([0.13, 0.29, 0.44, 0.60]) * U_cr
+    ws, hits, n = [], 0, 0
+    for U in speeds:
+        task = (str(bridge.parent), str(bridge), 0, float(U), 270.0, 3, 7200.0, False)
+        docs, _cpu = ft.record_windows(task)
+        assert len(docs) == 3
+        _zm, f_t, z_t = ft.twin_min_damping(tmpl, U)
+        for d in docs:
+            w = WindowEstimate.from_dict(d)
+            ws.append(w)
+            assert w.U_mps == pytest.approx(U, rel=0.03)
+            assert math.degrees(w.direction_from) == pytest.approx(270.0, abs=3.0)
+            tors = min(w.modes, key=lambda m: abs(m.f_hz - f_t[1]))
+            assert tors.f_hz == pytest.approx(f_t[1], rel=0.01)
+            n += 1
+            hits += abs(tors.zeta - z_t[1]) <= 3 * tors.zeta_std
+    assert hits >= 0.8 * n
+    r = measured_margin(ws, f_hz=(0.1, 0.278))
+    assert r.indicator == "zw" and r.n_windows >= 10
+    assert not r.usable or r.U_lo >= r.U_data_max
