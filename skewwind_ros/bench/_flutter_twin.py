@@ -44,7 +44,7 @@ from skewwind_ros.bag.sample import DEFAULT_NOISE
 from skewwind_ros.bag.series import read_series, to_grid
 from skewwind_ros.bag.writer import BagWriter
 from skewwind_ros.contract import DESCRIPTION_TOPIC, sensor_topic
-from skewwind_ros.flutter.measured import WindowEstimate, measured_margin
+from skewwind_ros.flutter.measured import WindowEstimate, measured_margin, zw_margin
 from skewwind_ros.identification.tracker import ModalTracker, TrackerConfig
 from skewwind_ros.structure.bridge import resolve_bridge_path
 from skewwind_ros.twin import Twin, description, load_twin_config
@@ -188,6 +188,15 @@ def windows_from_bag(bag: Path, window_s: float) -> list[dict]:
     return docs + [tr.analyse(w).to_dict() for w in tail]
 
 
+def exact_zw_zero(twin_yaml: Path, speeds: np.ndarray, degree: int) -> float:
+    """Where a polynomial of ``degree`` in U through the ZW margin of the twin's exact eigenvalues at
+    ``speeds`` reaches zero above them [m/s] (the extrapolant's own bias, without identification scatter)."""
+    F = [zw_margin(f[0], z[0], f[1], z[1]) for f, z in (twin_min_damping(twin_yaml, u)[1:] for u in speeds)]
+    r = np.roots(np.polyfit(speeds, F, degree))
+    r = r[(np.abs(r.imag) < 1e-9) & (r.real > speeds.max())].real
+    return float(r.min()) if r.size else math.inf
+
+
 def record_windows(args: tuple) -> tuple[list[dict], dict]:
     """One seed at one speed: twin -> bag -> read back -> tracker windows (JSON documents) and CPU times.
 
@@ -264,6 +273,9 @@ def run(seeds: int = 20, speeds: np.ndarray | None = None, windows: int = 3, win
             tasks = [(str(folder), str(bridge), s, float(u), direction_from_deg, windows, window_s,
                       bool(keep)) for s in range(first_seed, first_seed + seeds) for u in speeds]
             per_seed, cpu = _generate(tasks, jobs, len(speeds), docs_out, progress)
+        q2, q1 = exact_zw_zero(tmpl, speeds, 2), exact_zw_zero(tmpl, speeds, 1)
+        print(f"the ZW margin of the twin's exact eigenvalues at these speeds reaches zero at {q2:.2f} m/s "
+              f"(quadratic in U) / {q1:.2f} m/s (a line in U)", flush=True)
         out = score(per_seed, U_cr, U_zero, tuple(f0), windows * len(speeds), progress=progress)
         print("alternative regression (not the default; chosen after the exact eigenvalues' ZW margin "
               "looked linear in U):", flush=True)
