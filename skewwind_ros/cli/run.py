@@ -40,6 +40,7 @@ from skewwind_ros.twin.config import TwinConfig
 from skewwind_ros.twin.structure_stage import modal_of
 
 NODES = ("anemometer", "aero_forces", "structure", "flutter_monitor")
+FLUTTER_TAIL_WAIT_S = 60.0  # at most this long after the last step for the flutter monitor's last status [s]
 
 
 # ----------------------------------------------------------------------------------------------- progress
@@ -189,6 +190,9 @@ def _run_lockstep(cfg: TwinConfig, cfg_path: str, args, out: Path) -> RunRecord:
           file=sys.stderr)
     sup.start()
     started = time.monotonic()
+    # the flutter stage reports at the end of every simulated second (FlutterStage.update): the last one due
+    per_s = max(1, int(round(1.0 / cfg.dt)))
+    last_status_ns = ((n_total // per_s) * per_s - 1) * cfg.dt_ns
     first_output: list[float] = []
     done_at = 0.0
     try:
@@ -205,9 +209,17 @@ def _run_lockstep(cfg: TwinConfig, cfg_path: str, args, out: Path) -> RunRecord:
                     prog.t0 = first_output[0] - k * cfg.dt / 50.0
                 prog(k)
             if got.all():
-                # the anemometer rows of the last blocks may still be in flight: wait for them (bounded)
+                # the anemometer rows and the flutter statuses of the last blocks may still be in flight (the
+                # flutter monitor runs niced, off the lockstep's critical path): wait for them (bounded)
                 done_at = done_at or time.monotonic()
-                if got_anem.all() or time.monotonic() - done_at > 10.0:
+                waited = time.monotonic() - done_at
+                flutter_in = bool(flutter) and max(t for t, _ in flutter) >= last_status_ns
+                if (got_anem.all() or waited > 10.0) and (flutter_in or waited > FLUTTER_TAIL_WAIT_S):
+                    if not flutter_in:
+                        print(f"\nskewwind run: the flutter monitor's last status (t = "
+                              f"{last_status_ns / 1e9:g} s) did not arrive within {FLUTTER_TAIL_WAIT_S:g} s; "
+                              f"{len(flutter)} statuses in",
+                              file=sys.stderr)
                     break
             if time.monotonic() - started > args.timeout_s:
                 print(f"\nskewwind run: timeout after {args.timeout_s} s", file=sys.stderr)
