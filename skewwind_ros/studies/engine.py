@@ -292,10 +292,17 @@ async def _stop_heartbeat(dask_worker, wait_s: float = 10.0) -> bool:
     return not dask_worker.rpc.occupied.get(addr)
 
 
-def _quiet_workers(client) -> None:
-    """:func:`_stop_heartbeat` on every worker of the embedded cluster before it closes (best effort: a
-    worker that left, or a scheduler already gone, changes nothing of the close that follows)."""
+def _quiet_workers(client, n_workers: int = 0, wait_s: float = 10.0) -> None:
+    """:func:`_stop_heartbeat` on every worker of the embedded cluster before it closes, once ``n_workers``
+    are up (at most ``wait_s`` [s]: the nanny of a lost worker starts a new one, which joined after the
+    drain and still heartbeat at the close; the close waits for a starting worker anyway). Best effort: a
+    worker that left, or a scheduler already gone, changes nothing of the close that follows."""
     try:
+        if n_workers:
+            try:
+                client.wait_for_workers(n_workers, timeout=wait_s)
+            except TimeoutError:
+                pass
         client.run(_stop_heartbeat, on_error="ignore")
     except Exception:  # noqa: BLE001 - the close that follows handles what is left
         pass
@@ -559,7 +566,7 @@ def _run_cluster(spec, store, todo, skipped, payload, write, t0, scheduler, n_wo
     finally:
         if cluster is not None:
             watch.closing = True
-            _quiet_workers(client)
+            _quiet_workers(client, n_workers)
         client.close()
         if cluster is not None:
             cluster.close()
