@@ -31,7 +31,10 @@ nothing (Dask reruns its batch on another worker) and no case is written twice o
 the store drops a key already stored). Ctrl-C writes the cases computed so far (serial) and stops; cases
 already in the store are skipped, so a rerun resumes. A failing case is recorded with its error and the
 study goes on. Task keys derive from the case keys (deterministic); the result of a case depends only on
-its parameters and seed, so serial and distributed runs are bit-identical.
+its parameters and seed, so serial and distributed runs are bit-identical. A lost worker of the embedded
+cluster is told once, in one line on stderr, with the reason (:class:`_WorkerWatch`); its close prints
+nothing (each worker's heartbeat drained first, :func:`_stop_heartbeat`; Ctrl-C reaches the client only,
+:func:`start_forkserver`).
 """
 
 from __future__ import annotations
