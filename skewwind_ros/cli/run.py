@@ -157,7 +157,7 @@ def _subscribe_outputs(node, cfg: TwinConfig, S: int, A: int):
     return sens, anem, got, got_anem, flutter
 
 
-def _run_lockstep(cfg: TwinConfig, cfg_path: str, args, out: Path) -> RunRecord:
+def _run_lockstep(cfg: TwinConfig, cfg_path: str, args, out: Path) -> RunRecord:  # long: run loop, tail
     """The nodes as separate processes under the supervisor, driven in lockstep; outputs collected here."""
     # lazy: rclpy only on the lockstep node path (the in-process run needs no ROS)
     import rclpy
