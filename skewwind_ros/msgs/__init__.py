@@ -87,6 +87,16 @@ def _header(t_ns: int, frame_id: str) -> Header:
     return Header(stamp=stamp_from_ns(t_ns), frame_id=frame_id)
 
 
+def _check_table(a: np.ndarray, fields) -> None:
+    """ValueError unless ``a`` is (T, N, len(fields)) and finite (the one check of every published table)."""
+    if a.ndim != 3 or a.shape[2] != len(fields):
+        raise ValueError(f"table must have shape (T, N, {len(fields)}) for fields {list(fields)}, "
+                         f"got {a.shape}")
+    if not _all_finite(a):
+        bad = np.argwhere(~np.isfinite(a))[0]
+        raise ValueError(f"table has a non-finite value at (row, item, field)=({bad[0]}, {bad[1]}, "
+                         f"{fields[bad[2]]!r}); refusing to publish NaN/inf")
+
 def table_to_cloud(table: np.ndarray, fields: Sequence[str], t_ns: int, frame_id: str) -> PointCloud2:
     """Pack a (T, N, C) float64 table into a PointCloud2 (rows = samples, columns = items).
 
@@ -102,13 +112,7 @@ def table_to_cloud(table: np.ndarray, fields: Sequence[str], t_ns: int, frame_id
         Frame of the vectors.
     """
     a = np.ascontiguousarray(table, dtype="<f8")
-    if a.ndim != 3 or a.shape[2] != len(fields):
-        raise ValueError(f"table must have shape (T, N, {len(fields)}) for fields {list(fields)}, "
-                         f"got {a.shape}")
-    if not _all_finite(a):
-        bad = np.argwhere(~np.isfinite(a))[0]
-        raise ValueError(f"table has a non-finite value at (row, item, field)=({bad[0]}, {bad[1]}, "
-                         f"{fields[bad[2]]!r}); refusing to publish NaN/inf")
+    _check_table(a, fields)
     m = PointCloud2()
     m.header = _header(t_ns, frame_id)
     m.height, m.width = int(a.shape[0]), int(a.shape[1])
@@ -385,13 +389,7 @@ def local_table(table: np.ndarray, fields: Sequence[str], t_ns: int, frame_id: s
     float64 array; ``t_ns`` [ns] the stamp of the first row."""
     fields = tuple(fields)
     a = np.array(table, dtype="<f8", order="C")  # a copy, always
-    if a.ndim != 3 or a.shape[2] != len(fields):
-        raise ValueError(f"table must have shape (T, N, {len(fields)}) for fields {list(fields)}, "
-                         f"got {a.shape}")
-    if not _all_finite(a):
-        bad = np.argwhere(~np.isfinite(a))[0]
-        raise ValueError(f"table has a non-finite value at (row, item, field)=({bad[0]}, {bad[1]}, "
-                         f"{fields[bad[2]]!r}); refusing to publish NaN/inf")
+    _check_table(a, fields)
     t_ns = int(t_ns)
     if t_ns < 0:
         raise ValueError(f"stamp must be non-negative, got t_ns={t_ns}")

@@ -258,13 +258,7 @@ class CoefficientTable:
             v *= u1
             v += a[:, 0]
             v = v.reshape(n, 4, 6)
-            out = outs[0][sl]
-            np.multiply(v[:, 3], s1, out=out)
-            out += v[:, 2]
-            out *= s1
-            out += v[:, 1]
-            out *= s1
-            out += v[:, 0]
+            _horner_cubic(v, s1, outs[0][sl])
             if derivatives:
                 db = outs[1][sl]  # d/ds = v1 + 2 v2 s + 3 v3 s**2, then d s / d beta = 1 / h_beta
                 np.multiply(v[:, 3], 3.0 * s1, out=db)
@@ -277,13 +271,7 @@ class CoefficientTable:
                 vt *= u1
                 vt += a[:, 1]
                 vt = vt.reshape(n, 4, 6)
-                dt = outs[2][sl]
-                np.multiply(vt[:, 3], s1, out=dt)
-                dt += vt[:, 2]
-                dt *= s1
-                dt += vt[:, 1]
-                dt *= s1
-                dt += vt[:, 0]
+                dt = _horner_cubic(vt, s1, outs[2][sl])
                 dt /= self._ht[j][:, None]
                 if self.theta_outside == "hold":
                     held = (t[sl] < self.theta[0]) | (t[sl] > self.theta[-1])
@@ -554,3 +542,14 @@ def _read_numeric_csv(path: Path, header: list[str]) -> tuple[list[list[float]],
     if not rows:
         raise ValueError(f"{path}: no data rows")
     return rows, meta, lines
+
+
+def _horner_cubic(v: np.ndarray, s1: np.ndarray, out: np.ndarray) -> np.ndarray:
+    """``out = v0 + s (v1 + s (v2 + s v3))`` in place, ``v`` (n, 4, 6), ``s1`` (n, 1); returns ``out``."""
+    np.multiply(v[:, 3], s1, out=out)
+    out += v[:, 2]
+    out *= s1
+    out += v[:, 1]
+    out *= s1
+    out += v[:, 0]
+    return out
