@@ -46,7 +46,6 @@ import logging
 import multiprocessing
 from multiprocessing import forkserver
 import os
-import signal
 import sys
 import threading
 import time
@@ -81,7 +80,7 @@ QUIET_DASK = {"distributed.worker.profile.enabled": False, "distributed.admin.ti
 #: numpy, scipy and the studies itself, 1.5-1.65 CPU s per worker measured here (all of it in the timed wall
 #: of a study, on the cores the cases need); forked from the preloaded server a worker starts in 0.05 CPU s
 #: and the import is paid once per client process (about 1.5 CPU s, not once per worker and per cluster)
-FORKSERVER_PRELOAD = ("distributed", "numpy", "skewwind_ros.studies.model")
+FORKSERVER_PRELOAD = ("skewwind_ros._ignore_sigint", "distributed", "numpy", "skewwind_ros.studies.model")
 #: the value Dask's nanny leaves in this process's environment after spawning a worker (it updates
 #: ``os.environ`` with its pre-spawn variables), which later workers would inherit
 _DASK_TRIM = ("MALLOC_TRIM_THRESHOLD_", "65536")
@@ -489,8 +488,9 @@ def start_forkserver() -> None:
     :data:`FORKSERVER_PRELOAD` imported and :data:`WORKER_ENV` (one BLAS thread) in its environment, which
     the workers forked from it inherit (numpy reads it at import). This process's environment is restored.
 
-    The server starts with SIGINT ignored (an exec keeps an ignored signal, and Python then installs no
-    KeyboardInterrupt handler), and so do the workers forked from it: a Ctrl-C at the terminal reaches the
+    The server ignores SIGINT from its first preload module on (``skewwind_ros._ignore_sigint``; ignoring it
+    in this process around the start instead lost a Ctrl-C that came meanwhile), and so do the workers forked
+    from it: a Ctrl-C at the terminal reaches the
     whole foreground process group, and it killed the server in its 1-2 s preload (the nanny logged
     ``ERROR Failed to start process`` with an ``EOFError`` traceback) or a worker just forked, before it
     leaves the group (:func:`_own_session`; a traceback of its interrupted start). The client alone handles
@@ -504,13 +504,9 @@ def start_forkserver() -> None:
     multiprocessing.get_context("forkserver").set_forkserver_preload(list(FORKSERVER_PRELOAD))
     saved = {k: os.environ.get(k) for k in WORKER_ENV}
     os.environ.update(WORKER_ENV)
-    main = threading.current_thread() is threading.main_thread()
-    sigint = signal.signal(signal.SIGINT, signal.SIG_IGN) if main else None
     try:
         forkserver.ensure_running()
     finally:
-        if main:
-            signal.signal(signal.SIGINT, sigint)
         for k, v in saved.items():
             if v is None:
                 os.environ.pop(k, None)
