@@ -307,6 +307,9 @@ def _slow_heartbeat_replies(self, *a, **k):
 
 Scheduler.__init__ = _slow_heartbeat_replies
 if __name__ == "__main__":
+    # a test run in a background job (`cmd &` without job control) starts with SIGINT ignored, and Python
+    # then installs no KeyboardInterrupt handler: this script plays the terminal's foreground process
+    signal.signal(signal.SIGINT, signal.default_int_handler)
     spec = study_from_mapping({"study": {"n_modes": 2, "flutter": False}, "grid": {"bridge": ["bergsoysund"],
                                "U_mps": [20.0, 30.0], "direction_deg": [0.0, 20.0, 180.0]}})
     pids, killed = [], []
