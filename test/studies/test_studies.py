@@ -105,6 +105,17 @@ def test_serial_run_resume_refusal_and_failure(tmp_path):
         Store.open(tmp_path / "s", other)
 
 
+def _assert_same_to_round_off(store_a, store_b, spec) -> None:
+    """Every case of ``spec`` in both stores, every array equal to 1e-12 relative (the grid's error
+    estimates, differences of near-equal integrals, to 1e-14 absolute)."""
+    a, b = _arrays(store_a), _arrays(store_b)
+    assert a.keys() == b.keys() == {c.key for c in spec.cases}
+    for k in a:
+        for name, x in b[k].items():
+            atol = 1e-14 if "err" in name else 1e-12 * np.abs(x).max() if np.ndim(x) else 0.0
+            np.testing.assert_allclose(a[k][name], x, rtol=1e-12, atol=atol, err_msg=f"{k} {name}")
+
+
 def test_separation_path_equals_the_dense_blocks(tmp_path, monkeypatch):
     """The FD cases take eq. 139 as a sum over the girder's separation classes (SeparationSpectra); the
     stored results equal those of the dense n_el x n_el blocks to 1e-12 relative (the grid's error
@@ -123,12 +134,7 @@ def test_separation_path_equals_the_dense_blocks(tmp_path, monkeypatch):
     monkeypatch.setattr(model, "_classes", lambda *a: None)  # the girder does not qualify: dense blocks
     dense_store = Store.open(tmp_path / "dense", spec)
     assert run_study(spec, dense_store, serial=True).done == len(spec.cases)
-    a, b = _arrays(sep_store), _arrays(dense_store)
-    assert a.keys() == b.keys() == {c.key for c in spec.cases}
-    for k in a:
-        for name, x in b[k].items():
-            atol = 1e-14 if "err" in name else 1e-12 * np.abs(x).max() if np.ndim(x) else 0.0
-            np.testing.assert_allclose(a[k][name], x, rtol=1e-12, atol=atol, err_msg=f"{k} {name}")
+    _assert_same_to_round_off(sep_store, dense_store, spec)
 
 
 def test_cached_unit_basis_equals_the_per_case_basis_and_is_built_once_per_direction(tmp_path, monkeypatch):
@@ -151,12 +157,7 @@ def test_cached_unit_basis_equals_the_per_case_basis_and_is_built_once_per_direc
     per_case = Store.open(tmp_path / "per_case", spec)
     assert run_study(spec, per_case, serial=True).done == len(spec.cases)
     assert len(built) == n_dirs + len(spec.cases)
-    a, b = _arrays(cached), _arrays(per_case)
-    assert a.keys() == b.keys() == {c.key for c in spec.cases}
-    for k in a:
-        for name, x in b[k].items():
-            atol = 1e-14 if "err" in name else 1e-12 * np.abs(x).max() if np.ndim(x) else 0.0
-            np.testing.assert_allclose(a[k][name], x, rtol=1e-12, atol=atol, err_msg=f"{k} {name}")
+    _assert_same_to_round_off(cached, per_case, spec)
 
 
 def test_report_has_longterm_and_ratio(tmp_path):
