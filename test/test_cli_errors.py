@@ -52,6 +52,7 @@ CASES = [
     (["run", "--config", "{d}/missing.yaml"], "missing.yaml: cannot read twin config"),
     (["run", "--config", "{d}/bomb.yaml"], "bomb.yaml: refused: more than"),
     (["run", "--bogus"], "unrecognized arguments: --bogus"),
+    (["run", "--wait-for-node", "9x"], "argument --wait-for-node: not a ROS node name: '9x'"),
     (["flutter", "sweep", "--step-deg", "0"], "argument --step-deg: 0: must be > 0 deg"),
     (["flutter", "sweep", "--step-deg", "400"], "must be <= 360 deg"),
     (["flutter", "section", "--m", "0"], "argument --m: 0: must be > 0"),

@@ -7,12 +7,12 @@ import os
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")  # before numpy: small products, shared cores
 os.environ.setdefault("OMP_NUM_THREADS", "1")
 
-from argparse import SUPPRESS  # noqa: E402
+from argparse import SUPPRESS, ArgumentTypeError  # noqa: E402
 import json
 from pathlib import Path
+import re
 import signal
 import sys
-import tempfile
 import threading
 import time
 
@@ -28,6 +28,7 @@ from skewwind_ros.cli._args import (
     positive_int,
     report,
 )
+from skewwind_ros.cli._run_plots import plots
 from skewwind_ros.configkit import ConfigError
 from skewwind_ros.contract import BATCH_TOPIC, FLUTTER_STATUS_TOPIC, SENSORS_TOPIC
 from skewwind_ros.nodes.dds_profile import apply_loopback_profile
@@ -37,7 +38,6 @@ from skewwind_ros.structure import load_bridge
 from skewwind_ros.structure.uncertainty import TARGET_REL_ERR, duration_for, std_uncertainty
 from skewwind_ros.twin import RunRecord, Twin, build_layout, load_twin_config
 from skewwind_ros.twin.config import TwinConfig
-from skewwind_ros.twin.structure_stage import modal_of
 
 NODES = ("anemometer", "aero_forces", "structure", "flutter_monitor")
 FLUTTER_TAIL_WAIT_S = 60.0  # at most this long after the last step for the flutter monitor's last status [s]
@@ -108,7 +108,9 @@ def _lockstep_spec(cfg: TwinConfig, cfg_path: str, args, out: Path) -> dict:
              "args": common + ["-p", "exit_when_done:=true", *per_sample,
                                "-p", f"duration_s:={cfg.n_steps * cfg.dt}", "-p", "gap_timeout_s:=30.0",
                                "-p", f"window:={args.window}",
-                               "-p", "expected_nodes:=[aero_forces,structure,flutter_monitor,skewwind_run]"]},
+                               "-p", "expected_nodes:=[" + ",".join(
+                                   ["aero_forces", "structure", "flutter_monitor", "skewwind_run",
+                                    *args.wait_for_node]) + "]"]},
             {"name": "aero_forces", "node": "aero_forces", "args": common, **chain},
             {"name": "structure", "node": "structure", **chain,
              "args": common + [*per_sample, "-p", "nodes_decimation:=0"]},
@@ -195,6 +197,7 @@ def _run_lockstep(cfg: TwinConfig, cfg_path: str, args, out: Path) -> RunRecord:
     last_status_ns = ((n_total // per_s) * per_s - 1) * cfg.dt_ns
     first_output: list[float] = []
     done_at = 0.0
+    waiting_said = False
     try:
         while not stop.is_set():
             ex.spin_once(timeout_sec=0.05)
@@ -203,6 +206,11 @@ def _run_lockstep(cfg: TwinConfig, cfg_path: str, args, out: Path) -> RunRecord:
                       file=sys.stderr)
                 break
             k = int(got.sum())
+            if args.wait_for_node and not k and not waiting_said and time.monotonic() - started > 30.0:
+                waiting_said = True
+                print(f"skewwind run: no step yet after 30 s; the clock master also waits for "
+                      f"{', '.join(args.wait_for_node)} (--wait-for-node) to announce itself ready",
+                      file=sys.stderr)
             if k and not done_at:  # once every step is in, only the anemometer rows are awaited
                 if not first_output:  # the real-time factor counts from the first output, not start-up
                     first_output.append(time.monotonic())
@@ -359,146 +367,16 @@ def print_summary(sm: dict, cfg: TwinConfig, file=sys.stdout) -> None:
               f"damping ratio {f['critical_damping_ratio']:.4f}; {f['reports']} reports)")
 
 
-#: The readable window of the time-series plot [s] (the newest part of the record) and the number of time
-#: bins of the whole-record envelope beside it.
-PLOT_WINDOW_S = 120.0
-ENVELOPE_BINS = 600
-_STYLES = (("tab:blue", "-"), ("tab:orange", "--"), ("tab:green", "-."), ("tab:red", ":"),
-           ("tab:purple", "-"), ("tab:brown", "--"), ("tab:pink", "-."), ("tab:gray", ":"))
+def _node_name(v: str) -> str:
+    """A ROS node name (letters, digits, underscores; not starting with a digit) for ``--wait-for-node``."""
+    if not re.fullmatch(r"[A-Za-z_][A-Za-z0-9_]*", v):
+        raise ArgumentTypeError(f"not a ROS node name: {v!r} (letters, digits and '_', not starting with a "
+                                "digit)")
+    return v
 
 
-def window_and_envelope(t: np.ndarray, x: np.ndarray, window_s: float = PLOT_WINDOW_S,
-                        n_bins: int = ENVELOPE_BINS) -> dict[str, np.ndarray]:
-    """The newest ``window_s`` of a record and the min / max envelope of all of it.
-
-    Parameters
-    ----------
-    t : (n,) [s], increasing
-    x : (n, k)
-        ``k`` channels (NaN rows, never received, are left out).
-
-    Returns
-    -------
-    dict
-        ``t_window`` (m,), ``x_window`` (m, k): the samples with ``t >= t[-1] - window_s``;
-        ``t_bins`` (b + 1,) bin edges spanning the record in ``b = min(n_bins, n)`` equal bins,
-        ``lo``, ``hi`` (b, k): the smallest and largest sample of each channel in each bin (NaN if none).
-    """
-    t = np.asarray(t, float)
-    x = np.asarray(x, float).reshape(t.size, -1)
-    w = t >= t[-1] - window_s
-    b = max(1, min(int(n_bins), t.size))
-    edges = np.linspace(t[0], t[-1], b + 1)
-    k = np.clip(np.searchsorted(edges, t, side="right") - 1, 0, b - 1)
-    lo = np.full((b, x.shape[1]), np.inf)
-    hi = np.full((b, x.shape[1]), -np.inf)
-    ok = ~np.isnan(x)
-    for c in range(x.shape[1]):  # a handful of channels; vectorised over samples
-        np.minimum.at(lo[:, c], k[ok[:, c]], x[ok[:, c], c])
-        np.maximum.at(hi[:, c], k[ok[:, c]], x[ok[:, c], c])
-    lo[np.isinf(lo)] = np.nan
-    hi[np.isinf(hi)] = np.nan
-    return {"t_window": t[w], "x_window": x[w], "t_bins": edges, "lo": lo, "hi": hi}
-
-
-def stack_offsets(x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Means (k,) and vertical offsets (k,) that stack ``k`` channels of ``x`` (n, k) without overlap:
-    channel ``c`` is drawn as ``x_c - mean_c + offset_c``, ``offset_c = c * 1.1 * max_c(range of x_c -
-    mean_c)``, so the traces (and their envelopes) are separate bands, channel 0 at the bottom."""
-    x = np.asarray(x, float)
-    m = np.nanmean(x, axis=0)
-    d = x - m
-    span = float(np.nanmax(np.nanmax(d, axis=0) - np.nanmin(d, axis=0))) if x.size else 0.0
-    return m, np.arange(x.shape[1]) * 1.1 * (span if span > 0 else 1.0)
-
-
-def truncation_hz(cfg: TwinConfig) -> float:
-    """Highest natural frequency of the twin's modal response basis (``twin.n_modes`` modes) [Hz]: above
-    it the predicted spectra fall off because the modes that would respond there are not in the model."""
-    return float(np.max(modal_of(cfg).freqs_hz))
-
-
-def _series_panel(ax_env, ax_win, t: np.ndarray, x: np.ndarray, ids: list[str], unit: str) -> None:
-    """One quantity: whole-record envelope (left) and the last window (right), channels stacked."""
-    m, off = stack_offsets(x)
-    ev = window_and_envelope(t, x)
-    mid = 0.5 * (ev["t_bins"][1:] + ev["t_bins"][:-1])
-    for c, sid in enumerate(ids):
-        col, ls = _STYLES[c % len(_STYLES)]
-        label = f"{sid}: mean {m[c]:.3g} {unit}, drawn +{off[c]:.2g}"
-        ax_env.fill_between(mid, ev["lo"][:, c] - m[c] + off[c], ev["hi"][:, c] - m[c] + off[c], color=col,
-                            alpha=0.45, lw=0, label=label)
-        ax_win.plot(ev["t_window"], ev["x_window"][:, c] - m[c] + off[c], color=col, ls=ls, lw=0.8)
-    ax_env.legend(fontsize=6, loc="upper left", ncol=2)
-    for a in (ax_env, ax_win):
-        a.grid(alpha=0.3)
-
-
-def plots(rec: RunRecord, cfg: TwinConfig, out: Path) -> list[Path]:
-    """Time-series and spectra PNGs (matplotlib Agg): ``timeseries.png`` shows, per quantity, the min/max
-    envelope of the whole record (left) and its last :data:`PLOT_WINDOW_S` (right), sensors stacked with
-    offsets and distinct colours / line styles; ``spectra.png`` marks the modal truncation frequency."""
-    import matplotlib  # lazy: measured import cost (0.4 s with pyplot), only plots need it
-
-    matplotlib.use("Agg")
-    # lazy: pyplot after matplotlib.use("Agg"); scipy.signal only for these plots
-    import matplotlib.pyplot as plt
-    from scipy.signal import welch
-
-    k0 = rec.n_spinup
-    t = rec.t[k0:]
-    s = rec.sensors[k0:]
-    acc = [j for j, k in enumerate(rec.sensor_kinds) if k == "accelerometer"][:4]
-    gn = [j for j, k in enumerate(rec.sensor_kinds) if k == "gnss"]
-    note = "wave loads not modelled"
-    rows = [(s[:, acc, 1], [rec.sensor_ids[j] for j in acc], "acc. y (Gs)", "m/s²"),
-            (s[:, acc, 2], [rec.sensor_ids[j] for j in acc], "acc. z (Gs)", "m/s²"),
-            (s[:, gn, 4], [rec.sensor_ids[j] for j in gn], "GNSS disp. y", "m"),
-            (np.linalg.norm(rec.anemometers[k0:, :, :2], axis=2), list(rec.anemometer_ids), "wind speed",
-             "m/s")]
-    rows = [r for r in rows if r[1]]
-    fig, ax = plt.subplots(len(rows), 2, figsize=(14, 2.9 * len(rows)), squeeze=False,
-                           gridspec_kw={"width_ratios": [3, 2]})
-    for i, (x, ids, what, unit) in enumerate(rows):
-        _series_panel(ax[i, 0], ax[i, 1], t, x, ids, unit)
-        ax[i, 0].set_ylabel(f"{what} [{unit}]\nabout the mean, stacked", fontsize=8)
-    ax[0, 0].set_title(f"whole record ({t[-1] - t[0]:.0f} s): min-max envelope in {ENVELOPE_BINS} time bins",
-                       fontsize=9)
-    ax[0, 1].set_title(f"last {PLOT_WINDOW_S:.0f} s: every sample", fontsize=9)
-    ax[-1, 0].set_xlabel("time [s]")
-    ax[-1, 1].set_xlabel("time [s]")
-    fig.suptitle(f"skewwind twin: {cfg.bridge}, {cfg.aero.mode} aero, U={cfg.wind.get('U')} m/s ({note})")
-    fig.tight_layout()
-    files = [out / "timeseries.png"]
-    fig.savefig(files[0], dpi=110)
-    plt.close(fig)
-    fs = 1.0 / cfg.dt
-    f_cut = truncation_hz(cfg)
-    fig, ax = plt.subplots(1, 2, figsize=(12, 4.5))
-    acc_all = [j for j, k in enumerate(rec.sensor_kinds) if k == "accelerometer"]
-    for n, j in enumerate(acc_all):
-        col, ls = _STYLES[n % len(_STYLES)]
-        for a, comp in zip(ax, (1, 2)):
-            f, P = welch(s[:, j, comp], fs=fs, nperseg=min(4096, s.shape[0]))
-            a.loglog(f[1:], P[1:], lw=0.7, color=col, ls=ls, label=rec.sensor_ids[j])
-    for a, lab in zip(ax, ("lateral y", "vertical z")):
-        a.axvline(f_cut, color="k", lw=1.0, ls="--")
-        a.axvspan(f_cut, fs / 2, color="0.85", zorder=0,
-                  label=f"above the highest retained mode ({cfg.n_modes} modes): {f_cut:.3f} Hz")
-        a.set_xlabel("frequency [Hz]")
-        a.set_ylabel(f"PSD acc. {lab} [(m/s²)²/Hz]")
-        a.grid(alpha=0.3, which="both")
-        a.legend(fontsize=6, ncol=2)
-    fig.suptitle(f"acceleration spectra (Welch), {cfg.bridge} ({note}); modal truncation at {f_cut:.3f} Hz")
-    fig.tight_layout()
-    files.append(out / "spectra.png")
-    fig.savefig(files[1], dpi=110)
-    plt.close(fig)
-    return files
-
-
-# ----------------------------------------------------------------------------------------------- main
-def main(argv: list[str] | None = None) -> int:
+def _parser() -> Parser:
+    """The command line of ``skewwind run``."""
     ap = Parser(prog="skewwind run", description=__doc__)
     ap.add_argument("--config", default="", help="twin YAML (default: the package's config/twin.yaml)")
     ap.add_argument("--in-process", action="store_true",
@@ -518,10 +396,18 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--timeout-s", type=positive_float, default=1800.0,
                     help="give up after this wall time [s]")
     ap.add_argument("--verbose", action="store_true", help="echo the node logs")
+    ap.add_argument("--wait-for-node", action="append", default=[], metavar="NAME", type=_node_name,
+                    help="step only once node NAME announced itself ready (repeatable), e.g. 'recorder': a "
+                    "recorder started with explicit topics, so that its bag holds the run from the start "
+                    "(docs/bag.md); the run waits for it up to --timeout-s")
     ap.add_argument("--std-accuracy", type=positive_float, default=TARGET_REL_ERR,
                     help="relative 1-sigma statistical error asked of each std in the summary (default "
                     f"{TARGET_REL_ERR}); the summary says when the record is too short for it")
-    args = ap.parse_args(argv)
+    return ap
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = _parser().parse_args(argv)
     if args.composed_alias:
         print("skewwind run: --composed is deprecated, use --in-process", file=sys.stderr)
         args.in_process = True
@@ -594,5 +480,4 @@ def _write_cfg(cfg: TwinConfig, path: Path) -> None:
 
 if __name__ == "__main__":
     os.environ.setdefault("PYTHONUNBUFFERED", "1")
-    _ = tempfile
     sys.exit(main())

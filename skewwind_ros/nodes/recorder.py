@@ -32,6 +32,13 @@ the previous message of the same topic (readers that sort by log time then keep 
 receive stamps of a fast stream can step back slightly); publish time = the publisher's source timestamp
 (rmw, system clock).
 
+Start gate: with an explicit ``topics`` list the recorder announces itself ready on the lockstep's readiness
+topic (:mod:`skewwind_ros.nodes.lockstep`, as node ``recorder``) once each listed topic has a subscription
+matched to a publisher; ``skewwind run --wait-for-node recorder`` then steps only after that, so the bag
+holds the run from its first samples on (a publisher may match the reader a moment after the reader
+matched it: the samples of that moment can still miss the bag, and the loss account counts them). With a
+regex only, the recorder cannot know when its topic set is complete, and announces nothing.
+
 Parameters (all read at start-up; ``--ros-args -p name:=value``): docs/bag.md, "Recorder node".
 """
 
@@ -67,6 +74,7 @@ from skewwind_ros.contract import (
 from skewwind_ros.nodes import parameters, runtime
 from skewwind_ros.nodes.dds_profile import apply_loopback_profile
 from skewwind_ros.nodes.diagnostics import Health
+from skewwind_ros.nodes.lockstep import Readiness
 from skewwind_ros.nodes.params_files import check_params_files, one_line
 from skewwind_ros.nodes.stdout_pipe import print_out
 
@@ -179,7 +187,14 @@ class Recorder(Node):
         self.create_timer(1.0, self._report)
         self.get_logger().info(f"recording to {self.writer.path} (topics {self.topic_names or '-'}, regex "
                                f"{self.regex or '-'})")
+        if self.topic_names:  # start gate (module docstring): every listed topic matched to a publisher
+            self._ready = Readiness(self, self._listed_matched, period_s=period)
         self._discover()
+
+    def _listed_matched(self) -> bool:
+        """Every listed topic has a subscription matched to at least one publisher (the start gate)."""
+        return all(self.subs.get(t) is not None and self.subs[t].get_publisher_count() >= 1
+                   for t in self.topic_names)
 
     def _init_state(self) -> None:
         """Health, subscriptions and the counters of what was recorded (empty at start)."""

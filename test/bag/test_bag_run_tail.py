@@ -17,7 +17,7 @@ pytest.importorskip("rclpy")
 from rclpy.serialization import deserialize_message  # noqa: E402
 
 from skewwind_ros.bag.reader import BagReader  # noqa: E402
-from skewwind_ros.contract import NAMESPACE, SENSORS_TOPIC, sensor_topic  # noqa: E402
+from skewwind_ros.contract import SENSORS_TOPIC, sensor_topic  # noqa: E402
 from skewwind_ros.msgs import PointCloud2  # noqa: E402
 
 DURATION_S, FS = 120.0, 20.0  # the run's storm [s], sample rate [Hz]
@@ -43,16 +43,19 @@ def _stamp_ns(data) -> int:
 @pytest.mark.ros
 @pytest.mark.timeout(420)
 def test_run_tail_reaches_a_recorder_that_was_behind(ros_env, tmp_path):
-    """The recorder is frozen (SIGSTOP) once it subscribes to the checked topics, so every sample of the
-    run after that waits unacknowledged in the twin's writers; it continues (SIGCONT) only when the run says
-    it stops the nodes (or, on the old code, which said nothing, when the run has exited). Independent truth:
-    the run's own steps: the last prediction row and each per-sample topic's last stamp are in the bag, and
-    nothing in between is missing."""
+    """The recorder records the checked topics by name, so it announces itself ready once it matched them,
+    and the run (``--wait-for-node recorder``) steps only after that (the start gate: before it, a recorder
+    that subscribed slowly on a loaded machine could miss the whole 120 s run). The recorder is frozen
+    (SIGSTOP) when the clock master starts, so every sample of the run after that waits unacknowledged in the
+    twin's writers; it continues (SIGCONT) only when the run says it stops the nodes (or, on the old code,
+    which said nothing, when the run has exited). Independent truth: the run's own steps: the last
+    prediction row and each per-sample topic's last stamp are in the bag, and nothing in between is
+    missing."""
     out = tmp_path / "bag"
     rec_log = tmp_path / "recorder.log"
     with open(rec_log, "w") as fh:
         rec = subprocess.Popen([sys.executable, "-m", "skewwind_ros.nodes.recorder", "--ros-args", "-p",
-                                f"output:={out}", "-p", f"regex:=^{NAMESPACE}", "-p",
+                                f"output:={out}", "-p", f"topics:=[{','.join(CHECKED)}]", "-p",
                                 "discovery_period_s:=0.05"], env=ros_env, stdout=fh, stderr=subprocess.STDOUT)
     run_log = tmp_path / "run.log"
     run = None
@@ -61,11 +64,15 @@ def test_run_tail_reaches_a_recorder_that_was_behind(ros_env, tmp_path):
         _wait_for(lambda: "recording to" in rec_log.read_text(), 120, "the recorder to start")
         with open(run_log, "w") as fh:
             run = subprocess.Popen([sys.executable, "-m", "skewwind_ros.cli.main", "run", "--duration",
-                                    str(DURATION_S), "--spinup", "0", "--out", str(tmp_path / "run")],
+                                    str(DURATION_S), "--spinup", "0", "--out", str(tmp_path / "run"),
+                                    "--wait-for-node", "recorder"],
                                    env=ros_env, stdout=fh, stderr=subprocess.STDOUT)
-        _wait_for(lambda: all(f"recording {t} " in rec_log.read_text() for t in CHECKED)
-                  or run.poll() is not None, 240, "the recorder to subscribe to the checked topics")
+        master_log = tmp_path / "run" / "logs" / "anemometer.log"
+        _wait_for(lambda: (master_log.exists() and "lockstep: all of" in master_log.read_text())
+                  or run.poll() is not None, 240, "the clock master to start")
         assert run.poll() is None, run_log.read_text()[-3000:]
+        assert "lockstep: ready" in rec_log.read_text()  # it started because the recorder was ready
+        assert re.search(r"lockstep: all of \[.*'recorder'.*\] ready", master_log.read_text())
         os.kill(rec.pid, signal.SIGSTOP)
         frozen = True
         _wait_for(lambda: "stopping the nodes" in run_log.read_text() or run.poll() is not None, 300,

@@ -7,8 +7,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from skewwind_ros.cli._run_plots import PLOT_WINDOW_S, stack_offsets, truncation_hz, window_and_envelope
 from skewwind_ros.cli.modes import KINDS, mode_kinds, modes_to_plot, pontoon_strain_share
-from skewwind_ros.cli.run import PLOT_WINDOW_S, stack_offsets, truncation_hz, window_and_envelope
 from skewwind_ros.structure import DEFAULT_BRIDGE, load_bridge, modal_model
 from skewwind_ros.twin import load_twin_config
 from skewwind_ros.twin.structure_stage import modal_model_of
