@@ -445,12 +445,15 @@ def test_measured_future_stamps_and_impossible_samples(ros_env, tmp_path):
     with supervised([{"name": "anemometer", "node": "anemometer", "args": args}], ros_env,
                     tmp_path) as (sup, log), ros_node(ros_env) as (node, ex):
         diags, fields = [], []
-        node.create_subscription(DiagnosticArray, DIAGNOSTICS_TOPIC, diags.append, qos.RELIABLE)
+        # the diagnostics reader must be matched before the first sample: the node publishes a new fault at
+        # once, and a reliable volatile reader matched later never gets it (CI: the 'ahead' status went out
+        # before this reader matched, and only 'silent' followed)
+        dsub = node.create_subscription(DiagnosticArray, DIAGNOSTICS_TOPIC, diags.append, qos.RELIABLE)
         node.create_subscription(PointCloud2, WIND_TOPIC, fields.append, qos.RELIABLE)
         pubs = {i: node.create_publisher(Vector3Stamped, sensor_topic("anemometer", i), qos.RELIABLE)
                 for i in ("W1", "W2", "W3")}
-        assert spin_until(ex, lambda: all(p.get_subscription_count() >= 1 for p in pubs.values()), 60.0), \
-            log.getvalue()
+        assert spin_until(ex, lambda: all(p.get_subscription_count() >= 1 for p in pubs.values())
+                          and dsub.get_publisher_count() >= 1, 60.0), log.getvalue()
         rng = np.random.default_rng(2)
 
         def send(ahead_ns=0, vertical=None):
@@ -467,11 +470,11 @@ def test_measured_future_stamps_and_impossible_samples(ros_env, tmp_path):
         ok = False
         for _ in range(200):
             send(day)
-            if _has(diags, "anemometer/field", "no healthy anemometer"):
+            if _has(diags, "anemometer/field", "no healthy anemometer") and \
+                    _has(diags, "anemometer/W1", "ahead of the node clock"):
                 ok = True
                 break
         assert ok, f"{sorted(set(_diag_texts(diags)))}\n{log.getvalue()[-3000:]}"
-        assert _has(diags, "anemometer/W1", "ahead of the node clock")
         for _ in range(200):
             send()
             if _has(diags, "anemometer/field", "3/3 anemometers used"):
