@@ -95,12 +95,13 @@ def test_measured_anemometer_faults_and_silent_sensor(ros_env, tmp_path):
     with supervised([{"name": "anemometer", "node": "anemometer", "args": args}], ros_env,
                     tmp_path) as (sup, log), ros_node(ros_env) as (node, ex):
         diags, fields = [], []
-        node.create_subscription(DiagnosticArray, DIAGNOSTICS_TOPIC, diags.append, qos.RELIABLE)
+        # matched before the first sample: a fault is published at once, a later reader misses it
+        dsub = node.create_subscription(DiagnosticArray, DIAGNOSTICS_TOPIC, diags.append, qos.RELIABLE)
         node.create_subscription(PointCloud2, WIND_TOPIC, fields.append, qos.RELIABLE)
         pubs = {i: node.create_publisher(Vector3Stamped, sensor_topic("anemometer", i), qos.RELIABLE)
                 for i in ("W1", "W2")}
-        assert spin_until(ex, lambda: all(p.get_subscription_count() >= 1 for p in pubs.values()), 60.0), \
-            log.getvalue()
+        assert spin_until(ex, lambda: all(p.get_subscription_count() >= 1 for p in pubs.values())
+                          and dsub.get_publisher_count() >= 1, 60.0), log.getvalue()
         rng = np.random.default_rng(0)
         last = {}
         t_end = time.monotonic() + 3.0
@@ -288,12 +289,13 @@ def test_lockstep_measured_source_waits_for_late_sensors(ros_env, tmp_path):
              {"name": "anemometer", "node": "anemometer", "args": anem}]
     with supervised(nodes, ros_env, tmp_path) as (sup, log), ros_node(ros_env) as (node, ex):
         diags, fields = [], []
-        node.create_subscription(DiagnosticArray, DIAGNOSTICS_TOPIC, diags.append, qos.RELIABLE)
+        # matched before the first sample: a fault is published at once, a later reader misses it
+        dsub = node.create_subscription(DiagnosticArray, DIAGNOSTICS_TOPIC, diags.append, qos.RELIABLE)
         node.create_subscription(PointCloud2, WIND_TOPIC, fields.append, qos.LOCKSTEP)
         pubs = {i: node.create_publisher(Vector3Stamped, sensor_topic("anemometer", i), qos.LOCKSTEP)
                 for i in ("W1", "W2", "W3")}
-        assert spin_until(ex, lambda: all(p.get_subscription_count() >= 1 for p in pubs.values()), 60.0), \
-            log.getvalue()[-3000:]
+        assert spin_until(ex, lambda: all(p.get_subscription_count() >= 1 for p in pubs.values())
+                          and dsub.get_publisher_count() >= 3, 60.0), log.getvalue()[-3000:]
         spin_until(ex, lambda: False, 2.0)   # the pipeline is ready and waits: no sample yet, no block
         assert not fields
         rng = np.random.default_rng(1)
