@@ -24,8 +24,10 @@ discarded, ``td_duration_s`` analysed, the case's ``aero`` (grid axis) or ``td_a
 non-linear (the twin's two aero modes, twin/load_stage.py). Stored: the nodal std of the girder
 displacement (from the modal coordinates: no (n, N, 6) record is kept), its **statistical** relative error
 (:func:`skewwind_ros.structure.uncertainty.std_uncertainty`: a record of finite length), the flag where that
-error is only a lower bound, and the same envelope scalars ``sigma_q, err_q, node_q`` (here ``err_q`` is the
-statistical error, not a grid error).
+error is only a lower bound, ``std_fixed`` where a node component does not move at all (std exactly 0: the
+supports; its relative error is 0/0, the one reason for a NaN in ``std_stat_rel_err``: a NaN anywhere else,
+a non-finite record, fails the case), and the same envelope scalars ``sigma_q, err_q, node_q`` (here
+``err_q`` is the statistical error, not a grid error).
 """
 
 from __future__ import annotations
@@ -276,7 +278,10 @@ def compute_td_case(payload: dict, case) -> dict:
     x = np.einsum("nci,ti->tnc", phi, q[n0:]) if linear else xs
     std = x.std(axis=0)
     err, lower = std_uncertainty(x, axis=0)
-    out = {"std_nodes_yzrx": std, "std_stat_rel_err": err, "std_err_lower_bound": lower,
+    fixed = std == 0.0  # a component that does not move (a support): no relative error (module docstring)
+    if np.isnan(err[~fixed]).any():
+        raise FloatingPointError("non-finite TD response")
+    out = {"std_nodes_yzrx": std, "std_stat_rel_err": err, "std_err_lower_bound": lower, "std_fixed": fixed,
            "n_steps": np.int64(n_total - n0)}
     for j, qn in enumerate(QUANTITIES):
         i = int(np.argmax(std[:, j]))

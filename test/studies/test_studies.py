@@ -460,6 +460,10 @@ def test_td_case_by_the_in_process_twin_agrees_with_fd_within_its_statistical_er
     meta, arr = store.read(td["key"])
     assert arr["std_nodes_yzrx"].shape[1] == 3
     assert arr["std_stat_rel_err"].shape == arr["std_nodes_yzrx"].shape
+    # a NaN relative error only where the node does not move (the supports: std exactly 0), named so
+    nan = np.isnan(arr["std_stat_rel_err"])
+    assert np.array_equal(nan, arr["std_fixed"]) and nan[[0, -1]].all() and not nan[1:-1].any()
+    assert np.all(arr["std_nodes_yzrx"][nan] == 0.0)
     assert "TD cases (in-process twin)" in study_report(spec, store)
     again = Store.open(tmp_path / "td2", spec)  # the seed comes from the key: a rerun is bit-identical
     run_study(spec, again, serial=True)
