@@ -19,7 +19,13 @@ Per sample ``y (m,)`` (the model's channels, NaN = missing):
 * the normalised innovation squared (NIS) is summed over a sliding window of ``nis_window`` samples; the sum
   outside its two-sided chi-square band (``confidence``) widened by the tolerated model error
   (``nis_tolerance``) means the model and the data disagree (a wrong model, a sensor with a wrong sign or
-  axis); it clears by itself when the window is back inside;
+  axis); it clears by itself when the window is back inside. Which sensor: each channel's innovation given
+  all the others, ``r_i = (S^-1 e)_i / sqrt((S^-1)_ii)`` (N(0, 1) under the model: the normalised residual
+  of the largest-residual test), squared and summed per sensor over the same window, per degree of freedom
+  (1 under the model); a test that fires names up to ``NIS_NAMED`` sensors beyond the tolerated model error
+  on its side, worst first (``StepStatus.nis_sensors``; the worst one alone when none is beyond it). The
+  faulty sensor ranks first; those whose motion it resembles follow (its error leaks into their
+  conditional innovations); two sensors the model cannot tell apart rank alike;
 * a state that is not finite, leaves ``bound_k`` standard deviations of the model's stationary
   distribution, or predicts a channel beyond its plausibility gate ``gate`` (the only bound of a model
   without a stationary covariance) is a filter that would go unstable: it is reset and reported, no
@@ -45,11 +51,15 @@ from skewwind_ros.estimation.model import EstimatorModel
 
 __all__ = ["StreamingEstimator", "StepStatus"]
 
+#: sensors a fired innovation test names at most (worst first)
+NIS_NAMED = 3
+
 
 @dataclass
 class StepStatus:
     """What one :meth:`StreamingEstimator.step` found: ``ok`` (an estimate was made), dead channel names,
-    channels missing at this sample, the NIS window's sum, band and verdict, a reset message."""
+    channels missing at this sample, the NIS window's sum, band and verdict, the sensors it names (``(sensor,
+    NIS per degree of freedom)``, worst first, when the verdict is 'high' or 'low'), a reset message."""
 
     ok: bool
     dead: list = field(default_factory=list)
@@ -57,6 +67,7 @@ class StepStatus:
     nis_sum: float = float("nan")
     nis_band: tuple = (float("nan"), float("nan"))
     nis_level: str = "filling"
+    nis_sensors: list = field(default_factory=list)
     reset: str = ""
 
 
@@ -111,12 +122,17 @@ class StreamingEstimator:
         self._nis: deque = deque()
         self._nis_sum = 0.0
         self._dof = 0
+        self._ch_sum = np.zeros(m)          # per channel: conditional NIS summed over the window
+        self._ch_n = np.zeros(m, np.int64)  # and its samples
 
     def set_model(self, model: EstimatorModel, kf: SteadyStateFilter | None = None) -> None:
         """Use ``model`` from now on (a new mean wind), keeping the state (same state space); ``kf`` its
         filter if already solved (e.g. in a worker thread)."""
         self.model = model
         self.kf = SteadyStateFilter(model) if kf is None else kf
+        sensors = [c.sensor for c in model.channels]
+        self._sensor_names = list(dict.fromkeys(sensors))
+        self._sensor_of = np.array([self._sensor_names.index(s) for s in sensors], np.int64)
         self._interim: dict[bytes, object] = {}
         try:
             self._P0 = model.prior_covariance()
@@ -177,8 +193,11 @@ class StreamingEstimator:
         names = [c.name for c in self.model.channels]
         st = StepStatus(ok=True, dead=[n for n, d in zip(names, self.dead) if d],
                         missing=[n for n, b, d in zip(names, bad, self.dead) if b and not d])
-        if yl.size and np.isfinite(yl).all():
-            self._push_nis(float(e @ g.S_inv @ e), yl.size)  # the innovation evidence survives a reset
+        if yl.size and np.isfinite(yl).all():  # the innovation evidence survives a reset
+            u = g.S_inv @ e
+            r2 = np.zeros(len(names))
+            r2[g.keep] = u * u / np.diagonal(g.S_inv)  # each channel given the others (module docstring)
+            self._push_nis(float(e @ u), yl.size, r2, live)
         self._nis_status(st)
         reset = self._implausible(x)
         if reset:
@@ -214,14 +233,18 @@ class StreamingEstimator:
             return np.zeros(self.model.n)
         return prior_update(self.model, y[idx], idx, self._P0)[0]
 
-    def _push_nis(self, nis: float, dof: int) -> None:
-        self._nis.append((nis, dof))
+    def _push_nis(self, nis: float, dof: int, r2: np.ndarray, live: np.ndarray) -> None:
+        self._nis.append((nis, dof, r2, live))
         self._nis_sum += nis
         self._dof += dof
+        self._ch_sum += r2
+        self._ch_n += live
         while len(self._nis) > self.nis_window:
-            a, b = self._nis.popleft()
+            a, b, r, lv = self._nis.popleft()
             self._nis_sum -= a
             self._dof -= b
+            self._ch_sum -= r
+            self._ch_n -= lv
 
     def _nis_status(self, st: StepStatus) -> None:
         st.nis_sum = self._nis_sum
@@ -232,3 +255,17 @@ class StreamingEstimator:
         lo, hi = min(lo, self._dof / tol), max(hi, self._dof * tol)
         st.nis_band = (lo, hi)
         st.nis_level = "high" if self._nis_sum > hi else "low" if self._nis_sum < lo else "ok"
+        if st.nis_level != "ok":
+            st.nis_sensors = self._worst_sensors(st.nis_level == "high", tol)
+
+    def _worst_sensors(self, high: bool, tol: float) -> list[tuple[str, float]]:
+        """``(sensor, NIS per degree of freedom)`` of up to ``NIS_NAMED`` sensors beyond ``tol`` on the side
+        of the verdict, worst first; the worst one alone if none is (module docstring)."""
+        n = np.bincount(self._sensor_of, self._ch_n, len(self._sensor_names))
+        s = np.bincount(self._sensor_of, self._ch_sum, len(self._sensor_names))
+        with np.errstate(invalid="ignore", divide="ignore"):
+            ratio = np.where(n > 0, s / n, np.nan)
+        score = np.where(np.isfinite(ratio), ratio if high else -ratio, -np.inf)
+        order = [int(k) for k in np.argsort(-score, kind="stable") if np.isfinite(score[k])]
+        beyond = [k for k in order if (ratio[k] > tol if high else ratio[k] < 1.0 / tol)]
+        return [(self._sensor_names[k], float(ratio[k])) for k in (beyond[:NIS_NAMED] or order[:1])]

@@ -12,9 +12,9 @@ sensor's axes) and ``/skewwind/gnss/<id>`` (PointStamped in ``bridge``) topics o
   samples): dynamic displacement and rotation at every girder node in Gs with their standard deviations;
 * /diagnostics items ``model`` (mean wind of the model, re-solves), ``sensors`` (dead channels named: the
   filter runs on the others), ``innovation`` (WARN while the normalised innovation squared over the last
-  ``nis_window_s`` is outside its chi-square band, clearing by itself), ``state`` (a reset: no estimate,
-  never NaN) and ``input`` (dropped messages, and samples dropped from a full backlog while no gain is
-  ready).
+  ``nis_window_s`` is outside its chi-square band, naming the worst sensor(s), clearing by itself), ``state``
+  (a reset: no estimate, never NaN) and ``input`` (dropped messages, and samples dropped from a full backlog
+  while no gain is ready).
 
 Samples are put on the model's time grid (stamps rounded to the nearest ``dt``); a grid row is processed
 once every live channel has it, or ``late_s`` of stream time after it (then what is missing is missing).
@@ -396,9 +396,12 @@ class StateEstimatorNode(TwinNode):
                 "band_hi": round(st.nis_band[1], 2)}
         if st.nis_level in ("high", "low"):
             what = "larger" if st.nis_level == "high" else "smaller"
+            worst = ", ".join(f"{sid} ({r:.3g})" for sid, r in st.nis_sensors)
+            vals["worst_sensor"] = st.nis_sensors[0][0] if st.nis_sensors else ""
             self.health.fault("innovation", f"innovations {what} than the model says (NIS {st.nis_sum:.0f} "
                               f"outside [{st.nis_band[0]:.0f}, {st.nis_band[1]:.0f}] over "
-                              f"{self.p['nis_window_s']:g} s): the model and the data disagree", vals)
+                              f"{self.p['nis_window_s']:g} s): the model and the data disagree; worst "
+                              f"sensor(s), NIS per degree of freedom (1 = as the model says): {worst}", vals)
         elif st.nis_level == "ok" and self.health.level("innovation") not in ("", "OK"):
             self.health.ok("innovation", "innovations within their chi-square band", vals)
         if self.health.level("state") not in ("", "OK") and st.ok:

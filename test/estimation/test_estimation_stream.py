@@ -44,6 +44,55 @@ def test_innovation_test_fires_on_a_wrong_sign_and_clears(drawn):
     assert set(levels[4500:]) == {"ok"}  # cleared by itself: window past it, the filter re-converged
 
 
+@pytest.fixture(scope="module")
+def four():
+    """Four accelerometers the model tells apart (offsets 3, -3, 1, -1.5 m from the girder axis)."""
+    modal = modal_model(load_bridge("section_3dof"))
+    br = modal.bridge
+    sens = [make_sensor(br, f"a{i}", "accelerometer", br.length * f, (0.0, yo, 0.0))
+            for i, (f, yo) in enumerate(((0.2, 3.0), (0.4, -3.0), (0.6, 1.0), (0.8, -1.5)))]
+    model = EstimatorModel(modal, 0.05, flat_load_model(modal, 1e4), sens, {"accelerometer": 0.01})
+    return model, draw_from_model(model, 3000, np.random.default_rng(4))[1]
+
+
+@pytest.mark.parametrize("bad, cols", [("a0", [2]), ("a2", [8]), ("a1", [4]), ("a0", [0, 2])],
+                         ids=["a0 z sign", "a2 z sign", "a1 y sign", "a0 x-z swap"])
+def test_the_innovation_test_names_the_faulty_sensor_first(four, bad, cols):
+    """The test fires and names the sensor whose innovations disagree first (the others' conditional
+    innovations carry some of its error: they may follow, never lead); quiet before, nothing named."""
+    model, y = four
+    yy = y.copy()
+    if len(cols) == 2:
+        yy[2000:, cols] = yy[2000:, cols[::-1]]
+    else:
+        yy[2000:, cols] *= -1.0
+    est = StreamingEstimator(model, nis_window=400, mean_tau_s=0.0)
+    out = [st for _x, st in _run(est, yy)]
+    assert {st.nis_level for st in out[500:2000]} == {"ok"} and not any(st.nis_sensors for st in out[:2000])
+    for st in out[2300::100]:
+        assert st.nis_level == "high" and st.nis_sensors[0][0] == bad, st.nis_sensors
+        assert 1 <= len(st.nis_sensors) <= 3 and st.nis_sensors[0][1] > 10.0
+        assert [r for _s, r in st.nis_sensors] == sorted((r for _s, r in st.nis_sensors), reverse=True)
+
+
+def test_the_node_names_the_worst_sensor_on_diagnostics():
+    """The state_estimator node's innovation item carries the sensors the test named."""
+    from types import SimpleNamespace
+
+    from skewwind_ros.estimation.stream import StepStatus
+    from skewwind_ros.nodes.state_estimator import StateEstimatorNode
+
+    faults = []
+    health = SimpleNamespace(fault=lambda item, msg, vals=None, error=False: faults.append((item, msg, vals)),
+                             ok=lambda *a, **k: None, level=lambda item: "")
+    node = SimpleNamespace(health=health, p={"nis_window_s": 20.0, "dead_after_s": 5.0})
+    st = StepStatus(ok=True, nis_sum=9000.0, nis_band=(1000.0, 1400.0), nis_level="high",
+                    nis_sensors=[("a2", 40.2), ("a0", 12.5)])
+    StateEstimatorNode._report(node, st)
+    (item, msg, vals), = faults
+    assert item == "innovation" and "a2 (40.2), a0 (12.5)" in msg and vals["worst_sensor"] == "a2"
+
+
 def test_dead_channel_degrades_and_returns(drawn):
     model, X, y = drawn
     est = StreamingEstimator(model, dead_after=20, nis_window=400, mean_tau_s=0.0)
