@@ -144,15 +144,27 @@ def test_kill_9_restart_resumes_live_outputs_and_parameters_are_validated(ros_en
 
     from skewwind_ros import msgs
     from skewwind_ros.msgs import DiagnosticArray, PointCloud2, qos
+    from skewwind_ros.twin import load_twin_config
 
     cfg_path = small_config(tmp_path)
+    dt_ns = load_twin_config(cfg_path).dt_ns
     live = node_args(cfg_path, mode="live")
     nodes = [{"name": n, "node": n, "args": live} for n in ("structure", "aero_forces", "flutter_monitor",
                                                            "anemometer")]
     with supervised(nodes, ros_env, tmp_path) as (sup, log), ros_node(ros_env) as (node, ex):
-        outs, diags = [], []
-        node.create_subscription(PointCloud2, SENSORS_TOPIC,
-                                 lambda m: outs.append((time.monotonic(), m)), qos.RELIABLE)
+        outs, diags, out_steps, force_steps = [], [], [], set()
+
+        def steps(m):  # the twin steps a table's rows are (stamps rounded to the nearest step)
+            k0 = (msgs.ns_from_stamp(m.header.stamp) + dt_ns // 2) // dt_ns
+            return range(k0, k0 + msgs.cloud_to_table(m).shape[0])
+
+        def on_out(m):
+            outs.append(m)
+            out_steps.extend(steps(m))
+
+        node.create_subscription(PointCloud2, SENSORS_TOPIC, on_out, qos.LOCKSTEP)
+        node.create_subscription(PointCloud2, FORCE_TOPIC, lambda m: force_steps.update(steps(m)),
+                                 qos.LOCKSTEP)
         node.create_subscription(DiagnosticArray, DIAGNOSTICS_TOPIC, diags.append, qos.RELIABLE)
         assert spin_until(ex, lambda: len(outs) >= 20, 90.0), log.getvalue()[-3000:]
 
@@ -175,14 +187,23 @@ def test_kill_9_restart_resumes_live_outputs_and_parameters_are_validated(ros_en
 
         pid = sup.pid("structure")
         os.kill(pid, signal.SIGKILL)
-        t_kill = time.monotonic()
         assert spin_until(ex, lambda: sup.procs["structure"].popen.pid != pid, 10.0)
-        assert spin_until(ex, lambda: outs[-1][0] > t_kill + 0.5, 30.0), log.getvalue()[-3000:]
-        resumed = next(t for t, _m in outs if t > t_kill + 0.2) - t_kill
-        assert resumed < 15.0
+        # resumed: the restarted structure predicts again (the old one is dead: every later output is the
+        # new one's), and it loses no step of the forces it is given once it runs, nor repeats one
+        n_dead, k_dead = len(outs), max(out_steps)
+        assert spin_until(ex, lambda: len(outs) > n_dead, 90.0), log.getvalue()[-3000:]
+        k_back = min(k for m in outs[n_dead:] for k in steps(m))
+        want = set(range(k_back, k_back + 40))
+
+        def caught_up():
+            return max(force_steps) >= k_back + 40 and (want & force_steps) <= set(out_steps)
+
+        assert spin_until(ex, caught_up, 60.0), (sorted((want & force_steps) - set(out_steps)),
+                                                 log.getvalue()[-3000:])
+        assert k_back > k_dead and out_steps == sorted(set(out_steps))  # in order, no step twice
         assert spin_until(ex, lambda: any("structure/restart" in n and lv == 1 and "gap" in m
                                           for n, lv, m in _diag_texts(diags)), 10.0)
-        for _t, m in outs[-5:]:
+        for m in outs[-5:]:
             assert np.all(np.isfinite(msgs.cloud_to_table(m)))
 
         # the source of the chain too: after a kill -9 of the anemometer its restart WARN clears by itself
