@@ -12,6 +12,8 @@ modal_tracker:
     hop_s: 0.0                  # [s] hop (0 = window_s / 6)
     late_s: 10.0                # [s] a window closes this long after its end (slower topics' last samples;
                                 # at 50x replay 10 s of stream are 0.2 s of wall time, two flushes)
+    wind_wait_s: 0.0            # [s] a closed window waits at most this long for its wind (stream time past
+                                # late_s; 0 = a hop): anemometers may lag the accelerations
     f_min_hz: 0.0               # [Hz] band low end (0 = half the model's first frequency)
     f_max_hz: 0.0               # [Hz] band high end (0 = 1.2 x the model's highest, <= 0.4 x the rate)
     max_order: 40               # largest SSI model order

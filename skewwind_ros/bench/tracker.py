@@ -118,9 +118,10 @@ class _NodeUnderTest:
     def samples(self) -> int:
         return self.node.samples_in()
 
-    def done(self) -> bool:  # every closed window analysed and published
+    def done(self) -> bool:  # every closed window analysed and published (but those waiting for wind)
         tr = self.node.tracker
-        return self.node.windows_published + self.node.windows_skipped == tr.windows_closed - tr.empty_windows
+        return self.node.windows_published + self.node.windows_skipped == \
+            tr.windows_closed - tr.empty_windows - tr.windows_waiting
 
 
 def _replay(bag: Path) -> subprocess.Popen:

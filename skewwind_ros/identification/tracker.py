@@ -38,6 +38,14 @@ Per window (:meth:`ModalTracker.analyse`):
    the direction the air moves to) within the window: ``U_mps`` = length of the mean horizontal vector,
    ``direction_from`` = meteorological direction it comes from [rad, clockwise from north].
 
+The wind tag waits for the wind (anemometers on their own topics may lag the accelerations, by stream time
+or by delivery order): when a wind stream is expected (``wind=True``) or has begun, a window whose
+accelerations are in is held until a wind sample at or after its end has come, so it carries every wind
+sample of the window; at most until the acceleration stream is ``wind_wait_s`` (0: a hop) past the window's
+closing (stamps, not wall time): then it goes with the wind it has and a diagnostic saying what is missing
+(no sample at all, or the stream's last one). A wind sample older than every window still waiting for its
+wind is counted (``late_wind_samples``), never silently lost.
+
 Public names: :class:`TrackerConfig`, :class:`ReferenceModes`, :class:`WindowData`, :class:`WindowResult`,
 :class:`Track`, :class:`ModalTracker`.
 """
@@ -70,6 +78,9 @@ class TrackerConfig:
     ----------
     window_s, hop_s : float
         Window length and hop [s] of stream time (``hop_s <= window_s``).
+    wind_wait_s : float
+        The longest a window waits for its wind [s of acceleration stream past its closing]; 0: ``hop_s``
+        (module docstring).
     late_s : float
         A window closes when the stream has reached ``late_s`` [s] past its end (the last samples of slower
         channels still make it).
@@ -116,6 +127,7 @@ class TrackerConfig:
     drift_min_rel_zeta: float = 0.0
     confirm_windows: int = 3
     forget_windows: int = 6
+    wind_wait_s: float = 0.0
 
     def __post_init__(self) -> None:
         pos = ("window_s", "hop_s", "drift_k", "pair_rel_df_max", "track_rel_df_max", "zeta_max")
@@ -202,6 +214,7 @@ class WindowData:
     t_end_s: float
     y: np.ndarray
     wind: np.ndarray  # (k, 4): t [s], ve, vn, vu [m/s] within the window
+    wind_note: str = ""  # what of the expected wind is missing ('' = all of it came, or none expected)
 
 
 @dataclass
@@ -220,6 +233,7 @@ class WindowResult:
     diagnostics: list[str]
     fs_hz: float
     compute_s: float = 0.0
+    wind_note: str = ""  # WindowData.wind_note
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready (docs/topics.md, ``/skewwind/modal/modes``)."""
@@ -268,10 +282,13 @@ class ModalTracker:
     config : TrackerConfig, optional
     reference : ReferenceModes, optional
         The model's modes to pair with.
+    wind : bool
+        A wind stream is expected (:meth:`push_wind`): windows wait for it from the first one (module
+        docstring); without, they wait only once it has begun.
     """
 
     def __init__(self, channels: Sequence[str], fs_hz: float, config: TrackerConfig | None = None,
-                 reference: ReferenceModes | None = None):
+                 reference: ReferenceModes | None = None, wind: bool = False):
         if not (math.isfinite(fs_hz) and fs_hz > 0):
             raise ValueError(f"tracker: sample rate must be a positive number, got {fs_hz}")
         self.channels = [str(c) for c in channels]
@@ -312,6 +329,11 @@ class ModalTracker:
         self.trackset = TrackSet(self.cfg)
         self._wind: list[np.ndarray] = []
         self._t_wind: float | None = None  # latest anemometer sample time [s] (None: no wind stream)
+        self.wind_expected = bool(wind)
+        self.nwait = int(round((self.cfg.wind_wait_s or self.cfg.hop_s) * self.fs))
+        self._held: list[WindowData] = []  # closed for the accelerations, waiting for their wind
+        self.late_wind_samples = 0
+        self.windows_short_of_wind = 0
 
     # ------------------------------------------------------------------------------------------ buffering
     def _k(self, t: np.ndarray) -> np.ndarray:
@@ -375,7 +397,7 @@ class ModalTracker:
         out: list[WindowData] = []
         if self.k0 is None:
             return out
-        while (self.k_latest - self.k0 >= self.nw + self.nlate and self._wind_passed()) or \
+        while self.k_latest - self.k0 >= self.nw + self.nlate or \
                 (upto is not None and upto - self.k0 >= self.L):
             if upto is not None and upto - self.k0 >= self.L + self.nw + self.nh and \
                     not np.isfinite(self.buf).any():  # a long jump over an empty buffer: skip ahead
@@ -385,19 +407,44 @@ class ModalTracker:
                 continue
             w = self._window()
             if w is not None:
-                out.append(w)
+                self._held.append(w)
             self.buf[:-self.nh] = self.buf[self.nh:]
             self.buf[-self.nh:] = np.nan
             self.k0 += self.nh
+        return self._release(max(self.k_latest, -1 if upto is None else upto))
+
+    def _release(self, k_now: int) -> list[WindowData]:
+        """The held windows (oldest first) whose wind is in, or that waited their longest (module docstring),
+        tagged with their wind; ``k_now``: the acceleration stream's sample index."""
+        out: list[WindowData] = []
+        waits = self.wind_expected or self._t_wind is not None
+        while self._held:
+            w = self._held[0]
+            k_end = int(round((w.t_end_s - self.t_origin) * self.fs))
+            passed = self._t_wind is not None and self._t_wind >= w.t_end_s - 1.0 / self.fs
+            if waits and not passed and k_now - k_end < self.nlate + self.nwait:
+                break
+            out.append(self._held.pop(0))
+            self._tag(w, passed or not waits)
         return out
 
-    def _wind_passed(self) -> bool:
-        """The wind stream (when there is one) has a sample at or after the end of the window being filled:
-        its samples within the window are all in (anemometers on their own topics may lag the accelerations).
-        A wind stream lagging by more than a hop does not hold the window longer (the buffer is full)."""
-        if self._t_wind is None:
-            return True
-        return self._t_wind >= self.t_origin + (self.k0 + self.nw - 1) / self.fs
+    def _tag(self, w: WindowData, complete: bool) -> None:
+        """Attach the wind samples within ``w`` (a note when some are missing) and forget those no later
+        window needs."""
+        if self._wind:
+            W = np.concatenate(self._wind)
+            w.wind = W[(W[:, 0] >= w.t_start_s) & (W[:, 0] < w.t_end_s)]
+            self._wind = [W[W[:, 0] >= w.t_start_s + self.nh / self.fs]]
+        if complete:
+            return
+        self.windows_short_of_wind += 1
+        wait = f"waited {(self.nlate + self.nwait) / self.fs:g} s of stream past the window's end"
+        if not len(w.wind):
+            began = "has not begun" if self._t_wind is None else f"ends at {self._t_wind:.1f} s"
+            w.wind_note = f"wind: no anemometer sample within the window (the wind stream {began}; {wait})"
+        else:
+            w.wind_note = (f"wind: the anemometer samples end at {self._t_wind:.1f} s, before the window's "
+                           f"end ({w.t_end_s:.1f} s): the mean of {len(w.wind)} samples ({wait})")
 
     def _window(self) -> WindowData | None:
         y = self.buf[:self.nw].copy()
@@ -408,21 +455,21 @@ class ModalTracker:
             return None
         t0 = self.t_origin + self.k0 / self.fs
         t1 = t0 + self.nw / self.fs
-        wind = np.zeros((0, 4))
-        if self._wind:
-            W = np.concatenate(self._wind)
-            wind = W[(W[:, 0] >= t0) & (W[:, 0] < t1)]
-            self._wind = [W[W[:, 0] >= t0 + self.nh / self.fs]]
-        return WindowData(idx, t0, t1, y, wind)
+        return WindowData(idx, t0, t1, y, np.zeros((0, 4)))
 
     def push_wind(self, t_s: Sequence[float], v_enu: np.ndarray) -> list[WindowData]:
         """Add anemometer samples: times [s] (n,), wind velocity vectors (n, 3) East/North/Up [m/s] (the
-        direction the air moves to); non-finite samples are left out. Once a wind stream has begun, a window
-        closes only when it has passed the window's end too (at most a hop later: :meth:`_wind_passed`), so
-        returns the windows these samples let close (oldest first)."""
+        direction the air moves to); non-finite samples are left out. Returns the windows these samples let
+        go (oldest first: they waited for their wind, module docstring); a sample older than every window
+        still waiting for its wind is counted (``late_wind_samples``) and left out."""
         t = np.asarray(t_s, float).ravel()
         v = np.asarray(v_enu, float).reshape(len(t), 3)
         ok = np.isfinite(t) & np.all(np.isfinite(v), axis=1)
+        if self.t_origin is not None:
+            t_first = self._held[0].t_start_s if self._held else self.t_origin + self.k0 / self.fs
+            late = ok & (t < t_first)
+            self.late_wind_samples += int(late.sum())
+            ok &= ~late
         if ok.any():
             self._wind.append(np.column_stack([t[ok], v[ok]]))
             self._t_wind = max(self._t_wind or -math.inf, float(t[ok].max()))
@@ -432,7 +479,7 @@ class ModalTracker:
     def analyse(self, w: WindowData) -> WindowResult:
         """OMA of one window, pairing, tracking, drift (module docstring, steps 1-6)."""
         t_start = time.perf_counter()
-        diag: list[str] = []
+        diag: list[str] = [w.wind_note] if w.wind_note else []
         fs = self.fs / self.q
         y = decimate(w.y, self.q)
         cov = np.isfinite(y).mean(axis=0)
@@ -482,7 +529,7 @@ class ModalTracker:
                 tr.history[-1]["U_mps"] = wind["U_mps"]
                 tr.history[-1]["direction_from"] = wind["direction_from"]
         return WindowResult(w.index, w.t_start_s, w.t_end_s, [self.channels[k] for k in used], modes, pairs,
-                            tids, drift, wind, diag, fs, time.perf_counter() - t_start)
+                            tids, drift, wind, diag, fs, time.perf_counter() - t_start, w.wind_note)
 
     def _pair(self, modes: list[Mode], shapes: np.ndarray) -> list[dict[str, Any] | None]:
         out: list[dict[str, Any] | None] = [None] * len(modes)
@@ -507,6 +554,11 @@ class ModalTracker:
         return [self.analyse(w) for w in self.push(t_s, y, columns)]
 
     @property
+    def windows_waiting(self) -> int:
+        """Windows closed for the accelerations and still waiting for their wind (module docstring)."""
+        return len(self._held)
+
+    @property
     def tracks(self) -> list[Track]:
         """The tracks (:class:`~.tracks.Track`), oldest first."""
         return self.trackset.tracks
@@ -514,4 +566,6 @@ class ModalTracker:
     def tracks_dict(self) -> dict[str, Any]:
         """JSON-ready state of every track (docs/topics.md, ``/skewwind/modal/tracks``)."""
         return {"tracks": [tr.to_dict() for tr in self.tracks], "windows": self.windows_closed,
-                "empty_windows": self.empty_windows, "late_samples": self.late_samples}
+                "empty_windows": self.empty_windows, "late_samples": self.late_samples,
+                "late_wind_samples": self.late_wind_samples,
+                "windows_short_of_wind": self.windows_short_of_wind}

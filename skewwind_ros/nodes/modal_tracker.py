@@ -17,8 +17,11 @@ or lockstep block: a callback carries every sensor's samples). The anemometer to
   WARN while it drifts beyond its uncertainty, OK otherwise;
 
 and on /diagnostics the items ``input`` (bad samples dropped and named), ``window`` (the last window's
-outcome; its diagnostics), ``drift``, ``worker`` (a window skipped because the OMA fell behind) and
-``stream`` (the samples taken in).
+outcome; its diagnostics), ``drift``, ``worker`` (a window skipped because the OMA fell behind), ``wind``
+(a window that went without all its wind after waiting ``wind_wait_s`` for it, or anemometer samples that
+came after every window of their time: named and counted; OK again with the next window that has all its
+wind) and ``stream`` (the samples taken in). The windows wait for the wind from the first one when the twin
+bridge has anemometers (:class:`~skewwind_ros.identification.tracker.ModalTracker`, ``wind``).
 
 Ingestion costs no Python code per message: an Imu subscription is serialized (``raw=True``) and its
 callback is the list's own ``append``; every ``flush_period_s`` the buffered messages are read at once from
@@ -180,7 +183,7 @@ class ModalTrackerNode(TwinNode):
         self.tcfg = self._tracker_config(p, modal, fs)
         ref = self._reference(modal, layout, sensors, axes, self.input == "predicted") \
             if p["pair_with_model"] else None
-        self.tracker = ModalTracker(channels, fs, self.tcfg, ref)
+        self.tracker = ModalTracker(channels, fs, self.tcfg, ref, wind=bool(layout.anemometers))
         self.get_logger().info(f"tracking {len(channels)} channels at {fs:g} Hz: windows of "
                                f"{self.tcfg.window_s:g} s every {self.tcfg.hop_s:g} s, band "
                                f"{self.tcfg.f_min_hz:.4g}..{self.tcfg.f_max_hz:.4g} Hz, decimation "
@@ -197,7 +200,7 @@ class ModalTrackerNode(TwinNode):
         self.received = np.zeros(len(sensors), np.int64)
         self.deserialized = 0
         self.windows_published = self.windows_skipped = 0
-        self._late_reported = 0
+        self._late_reported = self._late_wind_reported = 0
         self._todo: queue.Queue = queue.Queue()
         self._done: queue.Queue = queue.Queue()
         self._worker = threading.Thread(target=self._work, name="modal_tracker_oma", daemon=True)
@@ -208,7 +211,7 @@ class ModalTrackerNode(TwinNode):
     def _tracker_config(self, p: dict, modal, fs: float) -> TrackerConfig:
         """The tracker's settings from the parameters; 0 = the rule from the model (window, hop, band)."""
         kw_cfg = {k: p[k] for k in ("late_s", "max_order", "max_toeplitz_rows", "segments", "drift_k",
-                                    "drift_min_rel_f", "confirm_windows")}
+                                    "drift_min_rel_f", "confirm_windows", "wind_wait_s")}
         f1 = float(modal.freqs_hz[0]) if modal is not None else None
         if p["window_s"]:
             kw_cfg.update(window_s=p["window_s"], hop_s=p["hop_s"] or p["window_s"] / 6)
@@ -444,6 +447,7 @@ class ModalTrackerNode(TwinNode):
         else:
             self.health.fault("window", f"window {res.index}: no mode: " + "; ".join(res.diagnostics[-3:]),
                               vals)
+        self._report_wind(res)
         drifting = [x[0] for x in seen if x[1] == "drifting"]
         if drifting:
             self.health.fault("drift", f"track(s) {drifting} moved beyond their uncertainty",
@@ -451,6 +455,20 @@ class ModalTrackerNode(TwinNode):
         elif self.health.level("drift") not in ("", "OK"):
             self.health.ok("drift", "no track drifting")
         self.output_resumed()
+
+    def _report_wind(self, res) -> None:
+        """Item ``wind`` (module docstring) after the window ``res``."""
+        tr = self.tracker
+        vals = {"window": res.index, "windows_short_of_wind": tr.windows_short_of_wind,
+                "late_wind_samples": tr.late_wind_samples}
+        if tr.late_wind_samples > self._late_wind_reported:
+            self._late_wind_reported = tr.late_wind_samples
+            self.health.fault("wind", f"{tr.late_wind_samples} anemometer samples came after every window of "
+                              "their time had gone (dropped, counted): raise wind_wait_s", vals)
+        elif res.wind_note:
+            self.health.fault("wind", f"window {res.index}: {res.wind_note}", vals)
+        elif tr.wind_expected and self.health.level("wind") not in ("", "OK"):
+            self.health.ok("wind", f"window {res.index}: tagged with all its wind", vals)
 
     def close(self) -> None:
         """Stop the worker (called by the runtime before the node is destroyed)."""
@@ -475,6 +493,8 @@ _PARAMS = (
                                                                    "read_only": True}),
     ("late_s", "a window closes this long after its end (stream time)", {"unit": "s", "range": (0.0, 600.0),
                                                                           "read_only": True}),
+    ("wind_wait_s", "a closed window waits at most this long for its wind (stream time; 0 = a hop)",
+     {"unit": "s", "range": (0.0, 3600.0), "read_only": True}),
     ("f_min_hz", "lower end of the band (0 = half the model's first frequency)",
      {"unit": "Hz", "range": (0.0, 1e3), "read_only": True}),
     ("f_max_hz", "upper end of the band (0 = 1.2 x the model's highest, at most 0.4 x the rate)",

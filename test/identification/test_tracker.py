@@ -137,6 +137,38 @@ def test_a_window_waits_for_the_wind_stream():
     assert [len(w.wind) for w in more] == [600, 600, 500, 400]
 
 
+def test_a_window_holds_for_wind_that_comes_after_its_accelerations():
+    """A tracker that expects wind (the node with anemometers) holds a window whose accelerations are all in
+    until its wind has come, even when no wind sample came before (the old tracker closed it without wind):
+    delivery order forced here, every acceleration before any wind. Bounded by stamps: a window goes without
+    wind only after ``wind_wait_s`` more of acceleration stream, then says so; late wind is counted."""
+    t, y = record(600.0, seed=3)
+    wind_t = np.arange(0.0, 700.0, 0.5)
+    wind_v = np.tile([3.0, 4.0, 0.0], (len(wind_t), 1))
+    tr = ModalTracker(NAMES, FS, CFG, wind=True)
+    assert tr.push(t[:3400], y[:3400]) == []        # 340 s in: window 0 (0..300 s) is in, its wind is not
+    got = tr.push_wind(wind_t[:800], wind_v[:800])  # the wind up to 399.5 s comes after
+    assert [w.index for w in got] == [0] and len(got[0].wind) == 600 and got[0].wind_note == ""
+    assert tr.push_wind([10.0], [[3.0, 4.0, 0.0]]) == [] and tr.late_wind_samples == 1  # no window needs it
+    assert tr.tracks_dict()["late_wind_samples"] == 1
+
+    # wind_wait_s bounds the wait: 400 s of it hold every window of a 600 s stream until the wind comes
+    wait = ModalTracker(NAMES, FS, TrackerConfig(**{**CFG.__dict__, "wind_wait_s": 400.0}), wind=True)
+    assert wait.push(t, y) == []
+    got = wait.push_wind(wind_t, wind_v)
+    assert [w.index for w in got] == [0, 1, 2, 3, 4, 5] and {len(w.wind) for w in got} == {600}
+    assert not any(w.wind_note for w in got) and wait.windows_short_of_wind == 0
+
+    # the wind never comes: each window goes a hop (the default wind_wait_s) after it closed, saying so
+    none = ModalTracker(NAMES, FS, CFG, wind=True)
+    got = none.push(t, y)
+    assert [w.index for w in got] == [0, 1, 2, 3, 4] and none.windows_short_of_wind == 5
+    assert all(len(w.wind) == 0 and "no anemometer sample" in w.wind_note and "has not begun" in w.wind_note
+               for w in got)
+    res = none.analyse(got[0])
+    assert res.wind is None and res.wind_note in res.diagnostics and res.to_dict()["wind"] is None
+
+
 def test_flat_channels_and_noise_give_a_diagnostic_never_a_mode():
     n = 4000
     t = np.arange(n) / FS

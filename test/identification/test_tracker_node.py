@@ -29,9 +29,10 @@ def test_modal_tracker_node_publishes_modes_tracks_and_drift(ros_env, tmp_path):
     from skewwind_ros.msgs import DiagnosticArray, Imu, String, Vector3Stamped, qos
 
     cfg_path = small_config(tmp_path)
+    # wind_wait_s: windows wait for wind up to 100 s of stream past their closing (more than the record)
     args = node_args(cfg_path, mode="lockstep", sensors="T1,T2,T3", axes="z", sample_rate_hz=FS,
                      window_s=100.0, hop_s=25.0, late_s=1.0, f_min_hz=0.5, f_max_hz=4.0, segments=3,
-                     max_order=30, pair_with_model="false")
+                     max_order=30, pair_with_model="false", wind_wait_s=100.0)
     t, y = record(160.0, seed=5)
     t0 = 1000.0
     with supervised([{"name": "modal_tracker", "node": "modal_tracker", "args": args}], ros_env,
@@ -51,10 +52,24 @@ def test_modal_tracker_node_publishes_modes_tracks_and_drift(ros_env, tmp_path):
             for j, p in enumerate(pubs):
                 a = 1e6 if (k, j) == (100, 0) else y[k, j]  # one absurd sample: a gap, named
                 p.publish(msgs.imu_from_accel([0.0, 0.0, a], t_ns, f"T{j + 1}"))
-            if k % 10 == 0:
-                wpub.publish(msgs.vector3_stamped([0.0, -12.0, 0.0], t_ns, "enu"))  # from the north
             if k % 50 == 0:
                 ex.spin_once(timeout_sec=0.0)
+
+        def samples_in():  # the node's count of the samples it took in (3 sensors): none lost
+            vals = [msgs.diagnostic_values(s) for d in diags for s in d.status
+                    if s.name == "skewwind/modal_tracker/stream"]
+            return int(vals[-1]["samples"]) if vals else 0
+
+        # the wind comes only after the tracker has taken in every acceleration (the delivery order that
+        # left windows without wind): the windows wait for it
+        assert spin_until(ex, lambda: samples_in() == 3 * len(t), 120.0), log.getvalue()[-3000:]
+        assert modes == []
+        for k in range(0, len(t), 10):
+            t_ns = int(round((t0 + t[k]) * 1e9))
+            wpub.publish(msgs.vector3_stamped([0.0, -12.0, 0.0], t_ns, "enu"))  # from the north
+            if k % 50 == 0:
+                ex.spin_once(timeout_sec=0.0)
+
         def window_item():
             return any(s.name == "skewwind/modal_tracker/window" and "window 2" in s.message
                        for d in diags for s in d.status)
@@ -62,11 +77,6 @@ def test_modal_tracker_node_publishes_modes_tracks_and_drift(ros_env, tmp_path):
         def gate_item():
             return any(s.name == "skewwind/modal_tracker/input" and "beyond the gate" in s.message
                        for d in diags for s in d.status)
-
-        def samples_in():  # the node's count of the samples it took in (3 sensors): none lost
-            vals = [msgs.diagnostic_values(s) for d in diags for s in d.status
-                    if s.name == "skewwind/modal_tracker/stream"]
-            return int(vals[-1]["samples"]) if vals else 0
 
         ok = spin_until(ex, lambda: len(modes) >= 3 and len(tracks) >= 3 and len(drift) >= 3
                         and window_item() and gate_item() and samples_in() == 3 * len(t), 120.0)
@@ -84,6 +94,8 @@ def test_modal_tracker_node_publishes_modes_tracks_and_drift(ros_env, tmp_path):
     last = json.loads(tracks[-1].data)
     assert any(tr["windows"] == 3 for tr in last["tracks"])
     assert drift[-1].status and all(s.level == msgs.OK for s in drift[-1].status)
+    assert not any(s.name == "skewwind/modal_tracker/wind" and s.level != msgs.OK for d in diags
+                   for s in d.status)  # every window had all its wind
 
 
 def test_imu_rows_read_what_rclpy_serializes():
@@ -162,9 +174,10 @@ def test_modal_tracker_node_on_the_predicted_sensor_table(ros_env, tmp_path):
     layout = build_layout(load_twin_config(cfg_path))
     acc = [k for k, s in enumerate(layout.sensors) if s.kind == "accelerometer"][:3]
     ids = [layout.sensors[k].id for k in acc]
+    # no anemometer publishes here: the windows wait 1 s of stream for the wind, then go without and say so
     args = node_args(cfg_path, mode="lockstep", input="predicted", sensors=",".join(ids), axes="z",
                      window_s=100.0, hop_s=25.0, late_s=1.0, f_min_hz=0.5, f_max_hz=4.0, segments=3,
-                     max_order=30, pair_with_model="false")
+                     max_order=30, pair_with_model="false", wind_wait_s=1.0)
     t, y = record(160.0, seed=5)
     t0_ns = 1000 * 10**9
     tab = np.zeros((len(t), len(layout.sensors), 6))
@@ -187,9 +200,15 @@ def test_modal_tracker_node_on_the_predicted_sensor_table(ros_env, tmp_path):
                     if s.name == "skewwind/modal_tracker/stream"]
             return int(vals[-1]["samples"]) if vals else 0
 
-        ok = spin_until(ex, lambda: len(modes) >= 3 and samples_in() == 3 * len(t), 120.0)
+        def wind_item():
+            return any(s.name == "skewwind/modal_tracker/wind" and s.level == msgs.WARN
+                       and "no anemometer sample" in s.message for d in diags for s in d.status)
+
+        ok = spin_until(ex, lambda: len(modes) >= 3 and samples_in() == 3 * len(t) and wind_item(), 120.0)
         assert ok, f"{len(modes)} windows, {samples_in()} samples\n{log.getvalue()[-3000:]}"
     wins = [json.loads(m.data) for m in modes]
+    assert all(w["wind"] is None and any("no anemometer sample" in d for d in w["diagnostics"])
+               for w in wins)
     assert [w["window"] for w in wins[:3]] == [0, 1, 2]
     assert wins[0]["t_start_s"] == pytest.approx(1000.0)
     for w in wins[:3]:
