@@ -152,15 +152,16 @@ def test_kill_9_restart_resumes_live_outputs_and_parameters_are_validated(ros_en
     nodes = [{"name": n, "node": n, "args": live} for n in ("structure", "aero_forces", "flutter_monitor",
                                                            "anemometer")]
     with supervised(nodes, ros_env, tmp_path) as (sup, log), ros_node(ros_env) as (node, ex):
-        outs, diags, out_steps, force_steps = [], [], [], set()
+        outs, diags, out_steps, force_steps, writers = [], [], [], set(), []
 
         def steps(m):  # the twin steps a table's rows are (stamps rounded to the nearest step)
             k0 = (msgs.ns_from_stamp(m.header.stamp) + dt_ns // 2) // dt_ns
             return range(k0, k0 + msgs.cloud_to_table(m).shape[0])
 
-        def on_out(m):
+        def on_out(m, info):  # with the writer's id: the restarted process is another writer
             outs.append(m)
             out_steps.extend(steps(m))
+            writers.append(repr(info["publisher_gid"]))
 
         node.create_subscription(PointCloud2, SENSORS_TOPIC, on_out, qos.LOCKSTEP)
         node.create_subscription(PointCloud2, FORCE_TOPIC, lambda m: force_steps.update(steps(m)),
@@ -188,11 +189,13 @@ def test_kill_9_restart_resumes_live_outputs_and_parameters_are_validated(ros_en
         pid = sup.pid("structure")
         os.kill(pid, signal.SIGKILL)
         assert spin_until(ex, lambda: sup.procs["structure"].popen.pid != pid, 10.0)
-        # resumed: the restarted structure predicts again (the old one is dead: every later output is the
-        # new one's), and it loses no step of the forces it is given once it runs, nor repeats one
-        n_dead, k_dead = len(outs), max(out_steps)
-        assert spin_until(ex, lambda: len(outs) > n_dead, 90.0), log.getvalue()[-3000:]
-        k_back = min(k for m in outs[n_dead:] for k in steps(m))
+        # resumed: the restarted structure (another writer) predicts again, and it loses no step of the
+        # forces it is given once it runs, nor repeats one
+        old = set(writers)
+        assert "None" not in old
+        assert spin_until(ex, lambda: set(writers) - old, 90.0), log.getvalue()[-3000:]
+        first = next(j for j, w in enumerate(writers) if w not in old)
+        k_dead, k_back = max(k for m in outs[:first] for k in steps(m)), steps(outs[first])[0]
         want = set(range(k_back, k_back + 40))
 
         def caught_up():
