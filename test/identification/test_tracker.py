@@ -4,6 +4,7 @@ tracked; gaps, dead channels, short windows and wind tags."""
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
@@ -153,7 +154,7 @@ def test_a_window_holds_for_wind_that_comes_after_its_accelerations():
     assert tr.tracks_dict()["late_wind_samples"] == 1
 
     # wind_wait_s bounds the wait: 400 s of it hold every window of a 600 s stream until the wind comes
-    wait = ModalTracker(NAMES, FS, TrackerConfig(**{**CFG.__dict__, "wind_wait_s": 400.0}), wind=True)
+    wait = ModalTracker(NAMES, FS, dataclasses.replace(CFG, wind_wait_s=400.0), wind=True)
     assert wait.push(t, y) == []
     got = wait.push_wind(wind_t, wind_v)
     assert [w.index for w in got] == [0, 1, 2, 3, 4, 5] and {len(w.wind) for w in got} == {600}
