@@ -64,6 +64,17 @@ CHANNELS = ("AW/z", "AE/z")
 #: (only the window's mean wind is needed). Decimated topics: the cost of the check is the rclpy messages.
 TWIN_HZ, BAG_HZ, ANEM_HZ = 8.0, 0.8, 0.1
 SPINUP_S = 300.0
+#: The regressions scored (label, ``measured_margin`` keywords); the first gives the verdict. The first was
+#: written down in BENCHMARKS.md (``## flutter``, "pre-registered") before its run on seeds 100-139, chosen on
+#: seeds 0-19 and the exact eigenvalues: ZW's margin of this model peaks near 10 % of U_cr and then falls
+#: almost linearly (a line in U over the windows above a third of the highest speed), pooled variances (the
+#: stated jackknife ones have heavy tails at 8-10 m/s and correlate with the estimate, -0.8 at 5 m/s).
+METHODS = (
+    ("pre-registered: ZW, a line in U above 1/3 of the highest speed, pooled weights",
+     {"degree": 1, "U_min_rel": 1.0 / 3.0, "weights": "pooled"}),
+    ("library default: ZW quadratic in U, stated weights", {}),
+    ("ZW, a line in U over all windows, stated weights (chosen after seeing seeds 0-19)", {"degree": 1}),
+)
 
 
 def write_model(folder: Path, direction_from_deg: float = 270.0) -> tuple[Path, Path]:
@@ -188,9 +199,12 @@ def windows_from_bag(bag: Path, window_s: float) -> list[dict]:
     return docs + [tr.analyse(w).to_dict() for w in tail]
 
 
-def exact_zw_zero(twin_yaml: Path, speeds: np.ndarray, degree: int) -> float:
+def exact_zw_zero(twin_yaml: Path, speeds: np.ndarray, degree: int, U_min_rel: float = 0.0) -> float:
     """Where a polynomial of ``degree`` in U through the ZW margin of the twin's exact eigenvalues at
-    ``speeds`` reaches zero above them [m/s] (the extrapolant's own bias, without identification scatter)."""
+    ``speeds`` (those at or above ``U_min_rel`` x the highest) reaches zero above them [m/s] (the
+    extrapolant's own bias, without identification scatter; unweighted)."""
+    speeds = np.asarray(speeds, float)
+    speeds = speeds[speeds >= U_min_rel * speeds.max()]
     F = [zw_margin(f[0], z[0], f[1], z[1]) for f, z in (twin_min_damping(twin_yaml, u)[1:] for u in speeds)]
     r = np.roots(np.polyfit(speeds, F, degree))
     r = r[(np.abs(r.imag) < 1e-9) & (r.real > speeds.max())].real
@@ -248,8 +262,8 @@ def _generate(tasks: list, jobs: int, n_speeds: int, docs_out: str | None, progr
 def run(seeds: int = 20, speeds: np.ndarray | None = None, windows: int = 3, window_s: float = 7200.0,
         direction_from_deg: float = 270.0, jobs: int = 1, first_seed: int = 0, keep: str | None = None,
         progress: bool = True, docs_out: str | None = None, docs_in: str | None = None) -> dict:
-    """The whole check; returns the numbers of the default regression (``met`` is the verdict) with the
-    alternative's under ``"alternative"``. ``speeds`` default: 8 from 13 to 60 % of the solver's U_cr;
+    """The whole check; returns the numbers of the first of :data:`METHODS` (``met`` is the verdict) with the
+    others' under ``"others"``. ``speeds`` default: 8 from 13 to 60 % of the solver's U_cr;
     ``docs_in``: score the window documents a previous run wrote (``docs_out``) instead of generating."""
     folder = Path(keep) if keep else Path(tempfile.mkdtemp(prefix="skewwind-margin-"))
     folder.mkdir(parents=True, exist_ok=True)
@@ -274,14 +288,19 @@ def run(seeds: int = 20, speeds: np.ndarray | None = None, windows: int = 3, win
                       bool(keep)) for s in range(first_seed, first_seed + seeds) for u in speeds]
             per_seed, cpu = _generate(tasks, jobs, len(speeds), docs_out, progress)
         q2, q1 = exact_zw_zero(tmpl, speeds, 2), exact_zw_zero(tmpl, speeds, 1)
+        q1t = exact_zw_zero(tmpl, speeds, 1, METHODS[0][1]["U_min_rel"])
         print(f"the ZW margin of the twin's exact eigenvalues at these speeds reaches zero at {q2:.2f} m/s "
-              f"(quadratic in U) / {q1:.2f} m/s (a line in U)", flush=True)
-        out = score(per_seed, U_cr, U_zero, tuple(f0), windows * len(speeds), progress=progress)
-        print("alternative regression (not the default; chosen after the exact eigenvalues' ZW margin "
-              "looked linear in U):", flush=True)
-        out["alternative"] = score(per_seed, U_cr, U_zero, tuple(f0), windows * len(speeds), progress=False,
-                                   degree=1)
-        out.update(speeds=speeds.tolist(), cpu=cpu)
+              f"(quadratic in U) / {q1:.2f} m/s (a line in U) / {q1t:.2f} m/s (a line in U above 1/3 of the "
+              "highest speed)", flush=True)
+        rows = []
+        for k, (label, kw) in enumerate(METHODS):
+            print(f"[{k + 1}] {label}:", flush=True)
+            rows.append(score(per_seed, U_cr, U_zero, tuple(f0), windows * len(speeds),
+                              progress=progress and k == 0, **kw))
+            rows[-1]["label"] = label
+        out = dict(rows[0], others=rows[1:], speeds=speeds.tolist(), cpu=cpu)
+        seeds_run = f"{min(per_seed)}-{max(per_seed)}" if per_seed else "none"
+        print(f"verdict ([1], seeds {seeds_run}): " + ("met" if out["met"] else "NOT met"), flush=True)
         return out
     finally:
         if not keep:

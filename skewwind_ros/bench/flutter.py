@@ -435,6 +435,7 @@ def main(argv: list[str] | None = None) -> int:
                          "skewwind_ros/bench/_flutter_twin.py): seeds, coverage, median half-width, met")
     ap.add_argument("--seeds", type=int, default=20, help="--measured-twin: seeds (default 20; --quick 2)")
     ap.add_argument("--jobs", type=int, default=1, help="--measured-twin: worker processes (default 1)")
+    ap.add_argument("--first-seed", type=int, default=0, help="--measured-twin: first seed (default 0)")
     ap.add_argument("--docs-out", help="--measured-twin: append every record's tracker windows (JSON lines)")
     ap.add_argument("--docs-in", help="--measured-twin: score the windows a --docs-out run wrote (no twin)")
     a = ap.parse_args(argv)
@@ -442,7 +443,7 @@ def main(argv: list[str] | None = None) -> int:
         from skewwind_ros.bench import _flutter_twin  # lazy: rclpy (the bag writer) only for this row
 
         _flutter_twin.run(seeds=2 if a.quick else a.seeds, jobs=a.jobs, docs_out=a.docs_out,
-                           docs_in=a.docs_in)
+                           docs_in=a.docs_in, first_seed=a.first_seed)
         return 0
     try:
         # lazy: optional dependency (ImportError below)

@@ -44,14 +44,13 @@ NASA TM-4720, sec. "Data analysis"):
    the delta method it stays valid when the slope is poorly known (the interval widens, and becomes
    unbounded when the data do not exclude a flat trend: then there is no estimate, only a lower bound).
 
-Choice of the regression (measured, test/flutter/test_flutter_measured.py): on the section_2dof deck
-(Great Belt East orders of magnitude, Theodorsen flat plate, p-k U_cr = 76.7 m/s) the critical (torsional)
-mode's damping *rises* from 0.9 % to 3.5 % between 10 and 46 m/s (60 % of U_cr): damping extrapolation
-refuses. ZW's F is convex in U^2 for these unsteady aerodynamics (ZW's quadratic in the dynamic pressure is
-exact only for quasi-steady forces, Price and Lee 1993), so a line in U^2 through the exact p-k values from
-10-46 m/s reaches zero at 71.4 m/s (-7 %) and a quadratic in U^2 not at all; a quadratic in U reaches
-76.1-76.3 m/s (within 0.7 %; weighted or not). Hence the defaults: ``damping`` linear in U for one mode,
-``zw`` quadratic in U for a pair.
+Choice of the regression (docs/flutter.md "Which regression"): the extrapolant is local and model-dependent,
+and the interval holds the scatter, not its bias. On the section_2dof flat plate (Theodorsen) the critical
+mode's damping rises up to 60 % of U_cr, a line in U^2 through the exact ZW margin misses by -7 %, a quadratic
+in U hits within 0.7 %: hence the defaults (``damping`` linear in U, ``zw`` quadratic in U). ZW's quadratic in
+the dynamic pressure is no law for a bridge (at constant air density the damping grows with U, the stiffness
+with U^2). On the twin's quasi-steady model F peaks near 10 % of U_cr, then falls almost linearly: there a
+line in U above a third of the highest speed (``degree=1, U_min_rel=1/3``) is the trend (BENCHMARKS.md).
 
 Assumptions (each checked where it can be, and a refusal names it): the indicator is a smooth, monotone
 function of the mean speed over the measured range and beyond it (no change of mechanism, e.g. vortex
@@ -64,9 +63,6 @@ grows with that ratio to the power of its degree, and so does the risk of an unm
 Refusals (``usable = False`` with ``reason``, never a made-up U_cr): too few windows or speeds, a speed range
 too narrow, an indicator not falling at the highest measured speed, no zero crossing below the search limit,
 a confidence set unbounded above (the lower bound is given), an extrapolation beyond ``max_ratio``.
-
-Public names: :class:`ModeEstimate`, :class:`WindowEstimate`, :func:`zw_margin`, :func:`indicator_series`,
-:func:`extrapolate`, :class:`MeasuredMargin`, :func:`measured_margin`, :class:`MarginHistory`.
 """
 
 from __future__ import annotations
@@ -531,8 +527,8 @@ def measured_margin(windows: Iterable[WindowEstimate], *, model_modes: Sequence[
                     f_hz: Sequence[float] | None = None, indicator: str | None = None,
                     variable: str | None = None, degree: int | None = None,
                     sector: tuple[float, float] | None = None, U_min: float = 0.0, rel_df: float = 0.15,
-                    level: float = 0.95, max_ratio: float = 2.0,
-                    U_search_max: float | None = None, weights: str = "stated") -> MeasuredMargin:
+                    level: float = 0.95, max_ratio: float = 2.0, U_search_max: float | None = None,
+                    weights: str = "stated", U_min_rel: float = 0.0) -> MeasuredMargin:
     """The measured flutter margin of a set of OMA windows (module docstring).
 
     Parameters
@@ -549,7 +545,11 @@ def measured_margin(windows: Iterable[WindowEstimate], *, model_modes: Sequence[
         Direction sector (meteorological, wind from).
     U_min, rel_df, level, max_ratio, U_search_max, weights :
         :func:`indicator_series`, :func:`extrapolate`.
+    U_min_rel : float
+        Leave out the windows below this fraction (in [0, 1)) of the highest selected speed (docstring).
     """
+    if not 0.0 <= U_min_rel < 1.0:
+        raise ValueError(f"measured margin: U_min_rel must be in [0, 1), got {U_min_rel!r}")
     sel = model_modes if model_modes is not None else f_hz
     if sel is None:
         raise ValueError("measured margin: give the critical mode(s) as model_modes or f_hz")
@@ -560,6 +560,10 @@ def measured_margin(windows: Iterable[WindowEstimate], *, model_modes: Sequence[
     variable = variable or "U"
     U, y, s, notes = indicator_series(windows, indicator, model_modes=model_modes, f_hz=f_hz, rel_df=rel_df,
                                       sector=sector, U_min=U_min)
+    keep = U >= U_min_rel * (U.max() if len(U) else 0.0)
+    if not keep.all():
+        notes.append(f"{int((~keep).sum())} window(s) below {U_min_rel:.3g} x the highest speed: left out")
+        U, y, s = U[keep], y[keep], s[keep]
     return extrapolate(U, y, s, indicator=indicator, variable=variable, degree=degree, level=level,
                        U_search_max=U_search_max, max_ratio=max_ratio, notes=notes, weights=weights)
 

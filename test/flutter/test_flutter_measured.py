@@ -217,6 +217,59 @@ def test_linear_damping_extrapolation_has_its_nominal_coverage():
     assert np.median(widths) < 25.0
 
 
+
+def test_quadratic_extrapolation_has_its_nominal_coverage():
+    """Independent truth for the degree-2 interval: an indicator exactly quadratic in U (zero at 80 m/s, data
+    20-60 m/s) with Gaussian noise of the stated standard deviation: Fieller's set covers 80 m/s in ~95 % of
+    400 draws (an unbounded set counts as a miss). So where the quadratic is the true trend its interval is
+    calibrated; its failure on the twin's bags (BENCHMARKS.md ``## flutter``) is the extrapolant's."""
+    rng = np.random.default_rng(11)
+    U = np.repeat(np.linspace(20.0, 60.0, 7), 3)
+    y0, s = (80.0 - U) * (U + 40.0) / 3200.0, np.full(len(U), 0.01)
+    hits = 0
+    for _ in range(400):  # a loop over draws, each a few small solves
+        r = extrapolate(U, y0 + s * rng.standard_normal(len(U)), s, indicator="zw", degree=2)
+        hits += r.usable and r.U_lo <= 80.0 <= r.U_hi
+    assert 0.92 <= hits / 400 <= 0.985
+
+
+def test_pooled_weights_undo_the_bias_of_uncertainties_that_follow_the_estimate():
+    """A jackknife uncertainty of a damping grows with the damping found (the twin's windows: correlation of
+    the ZW margin with its stated uncertainty -0.8 at 5 m/s). Truth: linear, zero at 80 m/s, each window's
+    stated sd proportional to its own noisy value (20 %): weighting by it favours the low values and biases
+    the crossing low (coverage below nominal); pooling the variances of the windows at one speed (``pooled``)
+    restores the nominal coverage."""
+    rng = np.random.default_rng(12)
+    U = np.repeat(np.linspace(15.0, 45.0, 7), 4)
+    y0 = 0.02 * (1 - U / 80.0)
+    hits = {"stated": 0, "pooled": 0}
+    for _ in range(300):  # a loop over draws, each a few small solves
+        y = y0 * (1 + 0.2 * rng.standard_normal(len(U)))
+        for wt in hits:
+            r = extrapolate(U, y, 0.2 * np.abs(y), degree=1, max_ratio=3.0, weights=wt)
+            hits[wt] += r.usable and r.U_lo <= 80.0 <= r.U_hi
+    # MEASURED: pooled 0.963 (the true sd: 0.963), stated 0.837
+    assert 0.92 <= hits["pooled"] / 300 <= 0.985
+    assert hits["stated"] / 300 < 0.88
+
+
+def test_u_min_rel_fits_the_trend_above_a_fraction_of_the_highest_speed():
+    """An indicator that rises at low speed (another effect) and then falls linearly to zero at 60 m/s: over
+    all windows a line misses; above a third of the highest speed (``U_min_rel``) it hits, and the note says
+    how many windows were left out."""
+    U = np.linspace(3.0, 36.0, 12)
+    zeta = np.where(U < 10.0, 0.008 + 0.0004 * U, 0.02 * (1 - U / 60.0))
+    ws = [_win(u, z, std=0.0002) for u, z in zip(U, zeta)]
+    full = measured_margin(ws, model_modes=(3,))
+    cut = measured_margin(ws, model_modes=(3,), U_min_rel=1 / 3)
+    assert cut.usable and cut.U_cr == pytest.approx(60.0, rel=1e-6) and cut.n_windows == 9
+    assert "3 window(s) below 0.333 x the highest speed: left out" in cut.notes
+    assert not full.usable or abs(full.U_cr - 60.0) > 3.0
+    for bad in (-0.1, 1.0, math.nan):
+        with pytest.raises(ValueError, match="U_min_rel must be in"):
+            measured_margin(ws, model_modes=(3,), U_min_rel=bad)
+
+
 def _win(U, zeta, std=0.001, t=0.0, d=270.0, mode=3):
     return WindowEstimate(t, U, math.radians(d), (ModeEstimate(0.5, zeta, 0.001, std, mode),))
 

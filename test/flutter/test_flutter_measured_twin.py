@@ -69,3 +69,18 @@ def test_one_seed_through_twin_bag_and_tracker(model):
     r = measured_margin(ws, f_hz=(0.1, 0.278))
     assert r.indicator == "zw" and r.n_windows >= 10
     assert not r.usable or r.U_lo >= r.U_data_max
+
+
+def test_the_pre_registered_trend_through_the_exact_eigenvalues(model):
+    """The extrapolant's own bias, without identification scatter: through the ZW margin of the twin's exact
+    eigenvalues at the bench's 8 speeds (13-60 % of U_cr) a quadratic in U reaches zero at 37.85 m/s (-3.6 %),
+    a line at 40.49 m/s (+3.1 %), the pre-registered line above a third of the highest speed at 39.84 m/s
+    (+1.4 %; MEASURED). The verdict's regression is that one, as BENCHMARKS.md ``## flutter`` registers it."""
+    _bridge, tmpl = model
+    U_cr, _f = ft.solver_u_cr(tmpl)
+    speeds = np.linspace(0.13, 0.60, 8) * U_cr
+    assert ft.exact_zw_zero(tmpl, speeds, 2) == pytest.approx(37.85, abs=0.02)
+    assert ft.exact_zw_zero(tmpl, speeds, 1) == pytest.approx(40.49, abs=0.02)
+    assert ft.exact_zw_zero(tmpl, speeds, 1, 1 / 3) == pytest.approx(39.84, abs=0.02)
+    label, kw = ft.METHODS[0]
+    assert label.startswith("pre-registered") and kw == {"degree": 1, "U_min_rel": 1 / 3, "weights": "pooled"}
