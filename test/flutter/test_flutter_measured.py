@@ -221,8 +221,8 @@ def test_linear_damping_extrapolation_has_its_nominal_coverage():
 def test_quadratic_extrapolation_has_its_nominal_coverage():
     """Independent truth for the degree-2 interval: an indicator exactly quadratic in U (zero at 80 m/s, data
     20-60 m/s) with Gaussian noise of the stated standard deviation: Fieller's set covers 80 m/s in ~95 % of
-    400 draws (an unbounded set counts as a miss). So where the quadratic is the true trend its interval is
-    calibrated; its failure on the twin's bags (BENCHMARKS.md ``## flutter``) is the extrapolant's."""
+    400 draws (MEASURED 0.9525; an unbounded set counts as a miss). Where the quadratic is the true trend its
+    interval is calibrated; its failure on the twin's bags (BENCHMARKS.md) is the extrapolant's."""
     rng = np.random.default_rng(11)
     U = np.repeat(np.linspace(20.0, 60.0, 7), 3)
     y0, s = (80.0 - U) * (U + 40.0) / 3200.0, np.full(len(U), 0.01)
