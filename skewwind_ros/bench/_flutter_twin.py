@@ -9,8 +9,9 @@ time domain once, and its measured sensor topics (the sample bag's topics, types
 (:class:`~skewwind_ros.identification.tracker.ModalTracker`: its windows run ``identify_modes`` with the
 jackknife), each window tagged with the
 anemometer's mean wind; :func:`~skewwind_ros.flutter.measured.measured_margin` then estimates U_cr from each
-seed's windows of all speeds, and its interval is scored against the flutter solver's U_cr of the same model
-and direction (a refusal counts as a miss).
+seed's windows of all speeds with each regression of :data:`METHODS` (the first, pre-registered in
+BENCHMARKS.md, gives the verdict), and its interval is scored against the flutter solver's U_cr of the same
+model and direction (a refusal counts as a miss).
 
 The model: the twin cannot run ``config/bridges/section_2dof.yaml`` as it is (no anemometer or response
 sensor in it, and its aerodynamic section ``great_belt_east`` has no quasi-steady coefficient table: the

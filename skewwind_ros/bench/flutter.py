@@ -18,7 +18,8 @@
    numpy < 2.4; ``--wawi-python PY`` uses an interpreter that has it, ``--wawi-venv DIR`` creates one there
    with pip, about 3 min and 1.4 GB once; without either the wawi column is left out and says so).
 5. ``--measured-twin`` (only this row): issue 15's measured flutter margin on bags the twin generated, scored
-   against the flutter solver's U_cr over 20 seeds (:mod:`skewwind_ros.bench._flutter_twin`).
+   against the flutter solver's U_cr over ``--seeds`` (20) seeds from ``--first-seed`` (0; the pre-registered
+   check of BENCHMARKS.md ran 100-139) (:mod:`skewwind_ros.bench._flutter_twin`).
 
 All runs use one BLAS thread (threadpoolctl) because the machine is shared: timings are noisy, the ratios
 and the agreement of the results are the claims. Medians of repeats are printed.
