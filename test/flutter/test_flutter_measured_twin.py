@@ -84,3 +84,26 @@ def test_the_pre_registered_trend_through_the_exact_eigenvalues(model):
     assert ft.exact_zw_zero(tmpl, speeds, 1, 1 / 3) == pytest.approx(39.84, abs=0.02)
     label, kw = ft.METHODS[0]
     assert label.startswith("pre-registered") and kw == {"degree": 1, "U_min_rel": 1 / 3, "weights": "pooled"}
+
+
+def test_the_bench_prints_its_verdict(model, capsys):
+    """The scoring prints seeds, usable seeds, coverage, median half-width and met / NOT met. Windows built
+    from the twin's exact eigenvalues (three per speed, the identification's typical uncertainties, no
+    scatter): the pre-registered line holds U_cr; with fewer than 20 seeds the verdict is NOT met."""
+    _bridge, tmpl = model
+    U_cr, _f = ft.solver_u_cr(tmpl)
+    docs = []
+    for U in np.repeat(np.linspace(0.13, 0.60, 8) * U_cr, 3):
+        _zm, f, z = ft.twin_min_damping(tmpl, U)
+        docs.append({"window": len(docs), "t_end_s": 7200.0 * (len(docs) + 1),
+                     "wind": {"U_mps": float(U), "direction_from_deg": 270.0},
+                     "modes": [{"f_hz": float(f[j]), "zeta": float(z[j]), "f_std_hz": 3e-4,
+                                "zeta_std": (0.004, 0.0007)[j]} for j in range(2)]})
+    label, kw = ft.METHODS[0]
+    out = ft.score({s: docs for s in range(20)}, U_cr, U_cr, (0.1, 0.278), 24, progress=False, **kw)
+    line = capsys.readouterr().out.strip().splitlines()[-1]
+    assert out["met"] and out["coverage"] == 1.0 and out["usable"] == 20
+    assert "20 seeds, 20 usable" in line and "coverage of the solver's U_cr" in line
+    assert "median half-width" in line and ": met (>= 20 seeds, coverage >= 0.90" in line
+    few = ft.score({s: docs for s in range(3)}, U_cr, U_cr, (0.1, 0.278), 24, progress=False, **kw)
+    assert not few["met"] and "NOT met" in capsys.readouterr().out
