@@ -46,6 +46,7 @@ from skewwind_ros.bag.series import read_series, to_grid
 from skewwind_ros.bag.writer import BagWriter
 from skewwind_ros.contract import DESCRIPTION_TOPIC, sensor_topic
 from skewwind_ros.flutter.measured import WindowEstimate, measured_margin, zw_margin
+from skewwind_ros.flutter.measured_methods import margin_method
 from skewwind_ros.identification.tracker import ModalTracker, TrackerConfig
 from skewwind_ros.structure.bridge import resolve_bridge_path
 from skewwind_ros.twin import Twin, description, load_twin_config
@@ -69,11 +70,13 @@ SPINUP_S = 300.0
 #: written down in BENCHMARKS.md (``## flutter``, "pre-registered") before its run on seeds 100-139, chosen on
 #: seeds 0-19 and the exact eigenvalues: ZW's margin of this model peaks near 10 % of U_cr and then falls
 #: almost linearly (a line in U over the windows above a third of the highest speed), pooled variances (the
-#: stated jackknife ones have heavy tails at 8-10 m/s and correlate with the estimate, -0.8 at 5 m/s).
+#: stated jackknife ones have heavy tails at 8-10 m/s and correlate with the estimate, -0.8 at 5 m/s). The
+#: first two are named methods (flutter/measured_methods.py: the twin's default and the library's default
+#: for a pair); the third, post hoc, is no method to choose.
 METHODS = (
     ("pre-registered: ZW, a line in U above 1/3 of the highest speed, pooled weights",
-     {"degree": 1, "U_min_rel": 1.0 / 3.0, "weights": "pooled"}),
-    ("library default: ZW quadratic in U, stated weights", {}),
+     {"method": "zw_line_u"}),
+    ("library default: ZW quadratic in U, stated weights", {"method": "zw_quadratic"}),
     ("ZW, a line in U over all windows, stated weights (chosen after seeing seeds 0-19)", {"degree": 1}),
 )
 
@@ -289,7 +292,7 @@ def run(seeds: int = 20, speeds: np.ndarray | None = None, windows: int = 3, win
                       bool(keep)) for s in range(first_seed, first_seed + seeds) for u in speeds]
             per_seed, cpu = _generate(tasks, jobs, len(speeds), docs_out, progress)
         q2, q1 = exact_zw_zero(tmpl, speeds, 2), exact_zw_zero(tmpl, speeds, 1)
-        q1t = exact_zw_zero(tmpl, speeds, 1, METHODS[0][1]["U_min_rel"])
+        q1t = exact_zw_zero(tmpl, speeds, 1, margin_method(METHODS[0][1]["method"]).U_min_rel)
         print(f"the ZW margin of the twin's exact eigenvalues at these speeds reaches zero at {q2:.2f} m/s "
               f"(quadratic in U) / {q1:.2f} m/s (a line in U) / {q1t:.2f} m/s (a line in U above 1/3 of the "
               "highest speed)", flush=True)

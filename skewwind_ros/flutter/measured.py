@@ -43,14 +43,7 @@ NASA TM-4720, sec. "Data analysis"):
    rejected, ``yhat(U)^2 <= t^2 var(yhat(U))`` with Student's ``t`` of ``n - p`` degrees of freedom. Unlike
    the delta method it stays valid when the slope is poorly known (the interval widens, and becomes
    unbounded when the data do not exclude a flat trend: then there is no estimate, only a lower bound).
-
-Choice of the regression (docs/flutter.md "Which regression"): the extrapolant is local and model-dependent,
-and the interval holds the scatter, not its bias. On the section_2dof flat plate (Theodorsen) the critical
-mode's damping rises up to 60 % of U_cr, a line in U^2 through the exact ZW margin misses by -7 %, a quadratic
-in U hits within 0.7 %: hence the defaults (``damping`` linear in U, ``zw`` quadratic in U). ZW's quadratic in
-the dynamic pressure is no law for a bridge (at constant air density the damping grows with U, the stiffness
-with U^2). On the twin's quasi-steady model F peaks near 10 % of U_cr, then falls almost linearly: there a
-line in U above a third of the highest speed (``degree=1, U_min_rel=1/3``) is the trend (BENCHMARKS.md).
+   Which regression, validated on which aerodynamics: the named methods (:mod:`.measured_methods`).
 
 Assumptions (each checked where it can be, and a refusal names it): the indicator is a smooth, monotone
 function of the mean speed over the measured range and beyond it (no change of mechanism, e.g. vortex
@@ -75,6 +68,7 @@ from typing import Any
 
 import numpy as np
 
+from skewwind_ros.flutter.measured_methods import regression
 from skewwind_ros.flutter.measured_plot import plot_measured
 
 __all__ = ["ModeEstimate", "WindowEstimate", "zw_margin", "indicator_series", "extrapolate", "MeasuredMargin",
@@ -297,6 +291,8 @@ class MeasuredMargin:
         ``chi^2 / dof`` of the fit.
     notes : list of str
         Windows left out and why, floors applied.
+    method : str
+        The named method (:mod:`.measured_methods`; ``""``: the caller's own keywords).
     """
 
     usable: bool
@@ -316,6 +312,7 @@ class MeasuredMargin:
     birge: float = math.nan
     t_quantile: float = math.nan
     notes: list[str] = field(default_factory=list)
+    method: str = ""
 
     @property
     def n_windows(self) -> int:
@@ -336,7 +333,8 @@ class MeasuredMargin:
         return X @ self.coef, np.sqrt(np.maximum(np.einsum("ij,jk,ik->i", X, self.cov, X), 0.0))
 
     def summary(self) -> str:
-        head = (f"measured flutter margin ({self.indicator} vs {self.variable}, degree {self.degree}, "
+        head = (f"measured flutter margin ({self.method + ': ' if self.method else ''}"
+                f"{self.indicator} vs {self.variable}, degree {self.degree}, "
                 f"{self.n_windows} windows up to {self.U_data_max:.1f} m/s)")
         if not self.usable:
             return f"{head}: no estimate: {self.reason}"
@@ -351,7 +349,7 @@ class MeasuredMargin:
                 "U_cr_mps": num(self.U_cr), "U_lo_mps": num(self.U_lo), "U_hi_mps": num(self.U_hi),
                 "windows": self.n_windows, "U_data_max_mps": num(self.U_data_max), "birge": num(self.birge),
                 "U_mps": self.U.tolist(), "y": self.y.tolist(), "y_std": self.y_std.tolist(),
-                "coef": self.coef.tolist(), "notes": self.notes}
+                "coef": self.coef.tolist(), "notes": self.notes, "method": self.method or None}
 
     def plot(self, png: str, U_cr_predicted: float | None = None) -> None:
         """Indicator vs U with error bars, the fit and its band, the interval and the predicted U_cr
@@ -528,7 +526,8 @@ def measured_margin(windows: Iterable[WindowEstimate], *, model_modes: Sequence[
                     variable: str | None = None, degree: int | None = None,
                     sector: tuple[float, float] | None = None, U_min: float = 0.0, rel_df: float = 0.15,
                     level: float = 0.95, max_ratio: float = 2.0, U_search_max: float | None = None,
-                    weights: str = "stated", U_min_rel: float = 0.0) -> MeasuredMargin:
+                    weights: str | None = None, U_min_rel: float | None = None,
+                    method: str | None = None) -> MeasuredMargin:
     """The measured flutter margin of a set of OMA windows (module docstring).
 
     Parameters
@@ -541,32 +540,33 @@ def measured_margin(windows: Iterable[WindowEstimate], *, model_modes: Sequence[
         Default ``damping`` for one mode, ``zw`` for a pair.
     variable, degree : optional
         Regression; default linear in U for ``damping``/``decay_rate``, quadratic in U for ``zw``.
+    method : str, optional
+        A named method (:data:`.measured_methods.MARGIN_METHODS`) instead of ``indicator``, ``variable``,
+        ``degree``, ``weights``, ``U_min_rel`` (ValueError with any of them); without it and them
+        ``zw_quadratic`` for a pair, ``damping_line_u`` for one mode (the result names it).
     sector : (centre, half width) [rad], optional
         Direction sector (meteorological, wind from).
     U_min, rel_df, level, max_ratio, U_search_max, weights :
         :func:`indicator_series`, :func:`extrapolate`.
-    U_min_rel : float
-        Leave out the windows below this fraction (in [0, 1)) of the highest selected speed (docstring).
+    U_min_rel : float, optional
+        Leave out the windows below this fraction (in [0, 1)) of the highest selected speed (docstring;
+        default 0).
     """
-    if not 0.0 <= U_min_rel < 1.0:
-        raise ValueError(f"measured margin: U_min_rel must be in [0, 1), got {U_min_rel!r}")
     sel = model_modes if model_modes is not None else f_hz
     if sel is None:
         raise ValueError("measured margin: give the critical mode(s) as model_modes or f_hz")
-    if indicator is None:
-        indicator = "zw" if len(sel) == 2 else "damping"
-    if degree is None:
-        degree = 2 if indicator == "zw" else 1
-    variable = variable or "U"
-    U, y, s, notes = indicator_series(windows, indicator, model_modes=model_modes, f_hz=f_hz, rel_df=rel_df,
-                                      sector=sector, U_min=U_min)
+    method, kw = regression(method, len(sel), indicator=indicator, variable=variable, degree=degree,
+                            weights=weights, U_min_rel=U_min_rel)
+    U_min_rel = kw.pop("U_min_rel")
+    U, y, s, notes = indicator_series(windows, kw["indicator"], model_modes=model_modes, f_hz=f_hz,
+                                      rel_df=rel_df, sector=sector, U_min=U_min)
     keep = U >= U_min_rel * (U.max() if len(U) else 0.0)
     if not keep.all():
         notes.append(f"{int((~keep).sum())} window(s) below {U_min_rel:.3g} x the highest speed: left out")
         U, y, s = U[keep], y[keep], s[keep]
-    return extrapolate(U, y, s, indicator=indicator, variable=variable, degree=degree, level=level,
-                       U_search_max=U_search_max, max_ratio=max_ratio, notes=notes, weights=weights)
-
+    res = extrapolate(U, y, s, **kw, level=level, U_search_max=U_search_max, max_ratio=max_ratio, notes=notes)
+    res.method = method
+    return res
 
 class MarginHistory:
     """A sliding history of OMA windows for a live measured margin.

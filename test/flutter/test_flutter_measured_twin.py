@@ -18,6 +18,7 @@ import pytest
 
 from skewwind_ros.bench import _flutter_twin as ft
 from skewwind_ros.flutter.measured import WindowEstimate, measured_margin
+from skewwind_ros.flutter.measured_methods import margin_method
 
 
 @pytest.fixture(scope="module")
@@ -83,7 +84,9 @@ def test_the_pre_registered_trend_through_the_exact_eigenvalues(model):
     assert ft.exact_zw_zero(tmpl, speeds, 1) == pytest.approx(40.49, abs=0.02)
     assert ft.exact_zw_zero(tmpl, speeds, 1, 1 / 3) == pytest.approx(39.84, abs=0.02)
     label, kw = ft.METHODS[0]
-    assert label.startswith("pre-registered") and kw == {"degree": 1, "U_min_rel": 1 / 3, "weights": "pooled"}
+    assert label.startswith("pre-registered") and kw == {"method": "zw_line_u"}
+    assert margin_method("zw_line_u").keywords() == {"indicator": "zw", "degree": 1, "variable": "U",
+                                                     "weights": "pooled", "U_min_rel": 1 / 3}
 
 
 def test_the_bench_prints_its_verdict(model, capsys):
