@@ -66,6 +66,7 @@ CASES = [
     (["flutter", "measured", "{d}/typo.yaml", "--modes", "1"], "neither JSON nor JSON Lines"),
     (["flutter", "measured", "{d}/typo.yaml"], "give the critical mode(s)"),
     (["flutter", "measured", "x", "--level", "1.5"], "argument --level: 1.5"),
+    (["flutter", "measured", "x", "--method", "zw_cubic"], "argument --method: invalid choice: 'zw_cubic'"),
     (["validate", "x", "--nperseg", "-4"], "argument --nperseg: -4: must be >= 8"),
     (["validate", "x", "--n-id", "0"], "argument --n-id: 0: must be >= 1"),
     (["validate", "{d}/absent_bag"], "absent_bag"),

@@ -35,6 +35,7 @@ from skewwind_ros.flutter.bridge import (
 )
 from skewwind_ros.flutter.margin import MarginThresholds, flutter_margin_from_wind
 from skewwind_ros.flutter.measured import WindowEstimate, measured_margin
+from skewwind_ros.flutter.measured_methods import MARGIN_METHODS
 from skewwind_ros.flutter.section import solve_k
 from skewwind_ros.flutter.sweep import direction_sweep
 from skewwind_ros.structure import load_bridge, modal_model
@@ -280,7 +281,7 @@ def _measured(a) -> int:
     sector = None if a.direction_deg is None else (np.deg2rad(a.direction_deg), np.deg2rad(a.sector_deg))
     r = measured_margin(ws, model_modes=modes, f_hz=f_hz, indicator=a.indicator, variable=a.variable,
                         degree=a.degree, sector=sector, U_min=a.U_min, level=a.level, max_ratio=a.max_ratio,
-                        weights=a.weights)
+                        weights=a.weights, U_min_rel=a.U_min_rel, method=a.method)
     print(f"{len(ws)} windows read from {a.windows}")
     for n in r.notes:
         print(f"  {n}")
@@ -302,6 +303,11 @@ def _measured_parser(sub) -> Parser:
     m.add_argument("--modes", default="",
                    help="model mode index(es) of the critical mode or pair, e.g. 3 or 2,5")
     m.add_argument("--f-hz", default="", help="reference frequency(ies) [Hz] instead, e.g. 0.1,0.278")
+    m.add_argument("--method", choices=tuple(MARGIN_METHODS), default=None,
+                   help="a named regression instead of --indicator/--variable/--degree/--weights/--U-min-rel "
+                        "(docs/flutter.md 'Which regression'): zw_line_u validated on the twin's "
+                        "quasi-steady aerodynamics, zw_quadratic on the Theodorsen flat plate; without it "
+                        "and them: zw_quadratic for a pair, damping_line_u for one mode")
     m.add_argument("--indicator", choices=("damping", "decay_rate", "zw"), default=None,
                    help="default: damping for one mode, zw (Zimmerman-Weissenburger) for a pair")
     m.add_argument("--variable", choices=("U", "U2"), default=None, help="regression variable (default U)")
@@ -312,8 +318,11 @@ def _measured_parser(sub) -> Parser:
     m.add_argument("--sector-deg", type=number(float, gt=0, le=180, unit="deg"), default=30.0,
                    help="half width of the sector [deg]")
     m.add_argument("--U-min", type=nonneg_float, default=0.0, help="leave out slower windows [m/s]")
-    m.add_argument("--weights", choices=("stated", "pooled"), default="stated",
-                   help="each window's own variance, or pooled over the windows within 5 %% of its speed")
+    m.add_argument("--weights", choices=("stated", "pooled"), default=None,
+                   help="each window's own variance (default), or pooled over the windows within 5 %% of its "
+                        "speed")
+    m.add_argument("--U-min-rel", type=number(float, ge=0, lt=1), default=None,
+                   help="leave out the windows below this fraction of the highest speed (default 0)")
     m.add_argument("--level", type=number(float, ge=0.5, lt=1), default=0.95, help="confidence level")
     m.add_argument("--max-ratio", type=number(float, gt=1), default=2.0,
                    help="refuse an extrapolation beyond this multiple of the highest measured speed")

@@ -473,7 +473,8 @@ def _write_cfg(cfg: TwinConfig, path: Path) -> None:
                   "aero": {"mode": cfg.aero.mode, "model": cfg.aero.model},
                   "flutter": {"warn_margin": cfg.flutter.warn_margin,
                               "error_margin": cfg.flutter.error_margin,
-                              "min_speed_mps": cfg.flutter.min_speed_mps, "window_s": cfg.flutter.window_s}},
+                              "min_speed_mps": cfg.flutter.min_speed_mps, "window_s": cfg.flutter.window_s,
+                              "measured_method": cfg.flutter.measured_method}},
          "wind": cfg.wind}
     path.write_text(yaml.safe_dump(d, sort_keys=False))
 

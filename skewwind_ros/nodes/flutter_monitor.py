@@ -13,8 +13,9 @@ With ``measured_modes`` set (or by default on a two-mode section model), it also
 tracker's ``/skewwind/modal/modes`` (one JSON document per OMA window) and publishes after each window
 
 * ``/skewwind/flutter/measured`` (std_msgs/Float64MultiArray, values ``twin.flutter_stage.MEASURED_FIELDS``):
-  the measured U_cr with its interval beside the predicted one (``twin.MeasuredStage``), only when there is an
-  estimate; the numbers also join the flutter status (``measured_*`` values);
+  the measured U_cr with its interval beside the predicted one (``twin.MeasuredStage``, by the regression
+  ``twin.flutter.measured_method``), only when there is an estimate; the numbers also join the flutter status
+  (``measured_*`` values, ``measured_method`` its name);
 * ``/skewwind/flutter/measured_trend`` (latched std_msgs/String JSON, after every window): the trend behind
   it, ``MeasuredMargin.to_dict()`` (windows' U, indicator and its std, fit, U_cr and interval) with
   ``U_cr_predicted_mps`` and ``direction_from_deg`` (null when unknown; never NaN);
@@ -183,7 +184,8 @@ class FlutterMonitorNode(TwinNode):
         self.pub_measured = self.create_publisher(Float64MultiArray, FLUTTER_MEASURED_TOPIC, s)
         self.pub_trend = self.create_publisher(String, FLUTTER_TREND_TOPIC, qos.LATCHED)
         self.sub_modes = self.stream_subscription(String, MODAL_MODES_TOPIC, self._on_modes, s, item="modal")
-        self.health.ok("measured", f"waiting for OMA windows (model modes {modes})")
+        self.health.ok("measured", f"waiting for OMA windows (model modes {modes}, regression "
+                       f"{self.measured.method}: twin.flutter.measured_method)")
 
     def _on_modes(self, m: String) -> None:
         try:

@@ -18,9 +18,10 @@ Beside it, the *measured* margin (:class:`MeasuredStage`): the modal tracker's O
 documents) go into a sliding :class:`~skewwind_ros.flutter.measured.MarginHistory`; after each window the
 critical mode's damping (or the coupled pair's Zimmerman-Weissenburger margin) of the windows within a
 direction sector around the newest window's direction is extrapolated to its zero crossing
-(:func:`~skewwind_ros.flutter.measured.measured_margin`) and compared with the predicted U_cr of the polar in
-that direction: they *disagree* when the measured interval and the prediction's band (``rel_tolerance``) do
-not overlap. The history slides, so a disagreement clears by itself once newer windows agree.
+(:func:`~skewwind_ros.flutter.measured.measured_margin`, regression ``twin.flutter.measured_method``) and
+compared with the predicted U_cr of the polar in that direction: they *disagree* when the measured interval
+and the prediction's band (``rel_tolerance``) do not overlap. The history slides, so a disagreement clears by
+itself once newer windows agree.
 """
 
 from __future__ import annotations
@@ -38,6 +39,7 @@ import skewwind_ros.flutter as flutter_pkg
 from skewwind_ros.flutter.bridge import ModalData, select_modes
 from skewwind_ros.flutter.margin import MarginThresholds, flutter_margin_from_wind
 from skewwind_ros.flutter.measured import MarginHistory, MeasuredMargin, WindowEstimate
+from skewwind_ros.flutter.measured_methods import margin_method
 from skewwind_ros.flutter.sweep import direction_sweep
 import skewwind_ros.structure as structure_pkg
 from skewwind_ros.structure.bridge import resolve_bridge_path
@@ -231,16 +233,25 @@ class MeasuredStage:
         Confidence level of the measured interval.
     rel_tolerance : float
         Relative band around the predicted U_cr (the model's own uncertainty) for the agreement test.
+    method : str, optional
+        The named regression (:data:`~skewwind_ros.flutter.measured_methods.MARGIN_METHODS`); default the
+        stage's ``twin.flutter.measured_method``. ValueError when it does not fit the number of modes.
     """
 
     def __init__(self, stage: FlutterStage, model_modes, *, sector_deg: float = 30.0,
                  min_speed_mps: float = 5.0,
                  max_windows: int = 500, max_age_s: float = 30 * 86400.0, level: float = 0.95,
-                 rel_tolerance: float = 0.1):
+                 rel_tolerance: float = 0.1, method: str | None = None):
         self.stage = stage
         self.modes = tuple(int(m) for m in model_modes)
         if len(self.modes) not in (1, 2):
             raise ValueError(f"measured margin: one critical mode or a pair, got {self.modes}")
+        self.method = stage.cfg.flutter.measured_method if method is None else method
+        try:
+            margin_method(self.method, len(self.modes))
+        except ValueError as exc:
+            raise ValueError(f"{exc} (twin.flutter.measured_method; critical modes {list(self.modes)})") \
+                from None
         self.sector = math.radians(sector_deg)
         self.min_speed, self.level, self.tol = float(min_speed_mps), float(level), float(rel_tolerance)
         self.history = MarginHistory(max_windows, max_age_s)
@@ -278,14 +289,15 @@ class MeasuredStage:
         d = w.direction_from
         sector = (d, self.sector) if math.isfinite(d) else None
         r = self.history.estimate(model_modes=self.modes, sector=sector, U_min=self.min_speed,
-                                  level=self.level)
+                                  level=self.level, method=self.method)
         self.last, self.last_direction = r, d
         U_pred = self.predicted(d) if math.isfinite(d) else math.inf
-        out = {"usable": r.usable, "level": "OK", "windows": r.n_windows, "indicator": r.indicator}
+        out = {"usable": r.usable, "level": "OK", "windows": r.n_windows, "indicator": r.indicator,
+               "method": self.method}
         where = f" (wind from {math.degrees(d) % 360:.0f} +- {math.degrees(self.sector):.0f} deg)" \
             if math.isfinite(d) else ""
         if not r.usable:
-            out["message"] = f"no measured margin{where}: {r.reason}"
+            out["message"] = f"no measured margin{where} ({self.method}): {r.reason}"
             return out
         if not math.isfinite(d):  # no direction: no sector, no prediction to compare with
             agree = None
@@ -298,7 +310,7 @@ class MeasuredStage:
                    U_data_max_mps=r.U_data_max, direction_from_deg=math.degrees(d) % 360 if math.isfinite(d)
                    else -1.0, agree=-1.0 if agree is None else float(agree))
         text = (f"measured U_cr {r.U_cr:.1f} m/s [{r.U_lo:.1f}, {r.U_hi:.1f}] ({100 * r.level:.0f} %, "
-                f"{r.n_windows} windows up to {r.U_data_max:.1f} m/s){where}; predicted "
+                f"{r.n_windows} windows up to {r.U_data_max:.1f} m/s, {self.method}){where}; predicted "
                 + (f"{U_pred:.1f} m/s" if math.isfinite(U_pred) else "none below the solver's limit"))
         if agree is None:
             out["message"] = text + ": the windows carry no wind direction: not compared"
@@ -311,12 +323,13 @@ class MeasuredStage:
         return out
 
     def values(self) -> dict:
-        """The last measured numbers for the flutter status (``-1.0`` where unknown: never NaN)."""
+        """The last measured numbers for the flutter status (``-1.0`` where unknown: never NaN) and the
+        regression's name."""
         r = self.last
         ok = r is not None and r.usable
         return {"measured_U_cr_mps": r.U_cr if ok else -1.0, "measured_U_lo_mps": r.U_lo if ok else -1.0,
                 "measured_U_hi_mps": r.U_hi if ok else -1.0,
-                "measured_windows": r.n_windows if r is not None else 0}
+                "measured_windows": r.n_windows if r is not None else 0, "measured_method": self.method}
 
 
 def section_models(layout: Layout):

@@ -374,7 +374,7 @@ def test_measured_stage_compares_with_the_polar():
     beta = np.radians(np.arange(0.0, 360.0, 90.0))  # beta_G 0, 90, 180, 270 deg; wind from the west at az 0
     polar = SimpleNamespace(beta_G=beta, U_cr_3d=np.array([80.0, np.inf, 80.0, 60.0]),
                             layout=SimpleNamespace(bridge=SimpleNamespace(gs_azimuth_deg=0.0)))
-    ms = MeasuredStage(polar, [MODE_IN_DOCS], max_windows=10)
+    ms = MeasuredStage(polar, [MODE_IN_DOCS], max_windows=10, method="damping_line_u")
     # wind from d is beta_G = 90 deg - d at azimuth 0 (wind.directions.beta_G_from_meteo)
     preds = {d: ms.predicted(math.radians(d)) for d in (0.0, 45.0, 90.0, 135.0, 180.0, 270.0)}
     assert preds[90.0] == pytest.approx(80.0) and preds[180.0] == pytest.approx(60.0)
@@ -391,7 +391,7 @@ def test_measured_stage_compares_with_the_polar():
     assert rep["level"] == "WARN" and rep["agree"] == 0.0
     assert "disagree beyond their uncertainty" in rep["message"]
     assert ms.values()["measured_U_cr_mps"] == pytest.approx(50.0, rel=1e-6)
-    ms2 = MeasuredStage(polar, [MODE_IN_DOCS])
+    ms2 = MeasuredStage(polar, [MODE_IN_DOCS], method="damping_line_u")
     for k, U in enumerate(np.linspace(15.0, 40.0, 8)):
         doc = _doc(k, U, 0.02 * (1 - U / 50.0), d_from)
         del doc["wind"]["direction_from_deg"]
@@ -400,9 +400,9 @@ def test_measured_stage_compares_with_the_polar():
     assert ms2.values()["measured_U_cr_mps"] == pytest.approx(50.0, rel=1e-6)
     with pytest.raises(ValueError, match="no wind tag"):
         ms2.add({"window": 1, "modes": []})
-    assert MeasuredStage(polar, [MODE_IN_DOCS]).values() == {
+    assert MeasuredStage(polar, [MODE_IN_DOCS], method="damping_line_u").values() == {
         "measured_U_cr_mps": -1.0, "measured_U_lo_mps": -1.0, "measured_U_hi_mps": -1.0,
-        "measured_windows": 0}
+        "measured_windows": 0, "measured_method": "damping_line_u"}
 
 
 MODE_IN_DOCS = 3

@@ -43,7 +43,7 @@ def test_flutter_monitor_publishes_the_measured_margin_and_its_disagreement(ros_
     from skewwind_ros.twin.config import load_twin_config
     from skewwind_ros.twin.flutter_stage import MEASURED_FIELDS, MeasuredStage
 
-    cfg_path = small_config(tmp_path)
+    cfg_path = small_config(tmp_path, flutter={"measured_method": "damping_line_u"})  # one critical mode
     cfg = load_twin_config(cfg_path)
     stage = FlutterStage(cfg, build_layout(cfg))  # the node's polar (cached on disk, shared)
     ms = MeasuredStage(stage, [MODE])
@@ -74,6 +74,7 @@ def test_flutter_monitor_publishes_the_measured_margin_and_its_disagreement(ros_
             pub.publish(msgs.json_string(_doc(k, float(U), 0.02 * (1 - U / (0.6 * Up)), d_from)))
             k += 1
         ok = spin_until(ex, lambda: len(meas) >= 5 and item("measured", msgs.WARN, "disagree")
+                        and item("measured", msgs.WARN, ", damping_line_u)")  # the configured regression
                         and item("modal", msgs.WARN, "dropped"), 120.0)
         assert ok, f"{len(meas)} measured\n{log.getvalue()[-3000:]}"
         last = dict(zip(MEASURED_FIELDS, meas[-1].data))
