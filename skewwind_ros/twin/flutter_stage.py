@@ -297,7 +297,7 @@ class MeasuredStage:
         where = f" (wind from {math.degrees(d) % 360:.0f} +- {math.degrees(self.sector):.0f} deg)" \
             if math.isfinite(d) else ""
         if not r.usable:
-            out["message"] = f"no measured margin{where} ({self.method}): {r.reason}"
+            out["message"] = f"no measured margin by {self.method}{where}: {r.reason}"
             return out
         if not math.isfinite(d):  # no direction: no sector, no prediction to compare with
             agree = None

@@ -103,9 +103,9 @@ def test_the_measured_stage_uses_the_configured_method(method):
 
     name = method or "zw_line_u"
     ms = MeasuredStage(_stage(method), [0, 1], min_speed_mps=0.0)
-    for k, u in enumerate(U_WIN):
-        rep = ms.add(_doc(k, u))
-    e = _explicit(name)
+    reps = [ms.add(_doc(k, u)) for k, u in enumerate(U_WIN)]
+    assert reps[0]["message"].startswith(f"no measured margin by {name} (wind from 270 +- 30 deg): ")
+    rep, e = reps[-1], _explicit(name)
     assert rep["usable"] and rep["method"] == name and ms.last.method == name
     assert rep["U_cr_mps"] == pytest.approx(e.U_cr, rel=1e-12)
     assert (rep["U_lo_mps"], rep["U_hi_mps"]) == pytest.approx((e.U_lo, e.U_hi), rel=1e-12)
