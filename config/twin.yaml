@@ -16,7 +16,7 @@ twin:
     error_margin: 1.1
     min_speed_mps: 5.0
     window_s: 600.0
-    measured_method: zw_line_u     # measured margin's regression (docs/flutter.md "Which regression")
+    measured_method: auto          # measured margin's regression (docs/flutter.md "Which regression")
 
 # Design storm (wind package schema, skewwind_ros/wind/config.py). 10-min mean at deck level; N400 spectra.
 wind:

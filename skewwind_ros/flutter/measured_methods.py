@@ -18,7 +18,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Any
 
-__all__ = ["MarginMethod", "MARGIN_METHODS", "margin_method", "regression"]
+__all__ = ["AUTO_METHOD", "MarginMethod", "MARGIN_METHODS", "margin_method", "regression", "resolve_method"]
 
 
 @dataclass(frozen=True)
@@ -69,6 +69,19 @@ def margin_method(name: str, n_modes: int | None = None) -> MarginMethod:
         raise ValueError(f"measured margin: method {name!r} ({m.indicator}) needs {m.n_modes} critical "
                          f"mode(s), {n_modes} given (methods for {n_modes}: {fit})")
     return m
+
+
+#: the twin's default (``twin.flutter.measured_method``): by the number of critical modes
+AUTO_METHOD = "auto"
+
+
+def resolve_method(name: str, n_modes: int) -> str:
+    """``name``, or for :data:`AUTO_METHOD` the method for ``n_modes`` critical modes: ``zw_line_u`` for a
+    pair (validated on the twin's quasi-steady aerodynamics, docs/flutter.md "Which method where"),
+    ``damping_line_u`` for one mode (the library's line; not validated on twin bags)."""
+    if name != AUTO_METHOD:
+        return name
+    return "zw_line_u" if n_modes == 2 else "damping_line_u"
 
 
 def regression(method: str | None, n_modes: int, **own: Any) -> tuple[str, dict[str, Any]]:

@@ -131,6 +131,9 @@ class FlutterMonitorNode(TwinNode):
         if vals.get("recompute_polar"):
             self.stage.close()
             self.stage = FlutterStage(self._cfg_now(), self.layout, background=self.mode == "live")
+            if self.measured is not None:  # the measured margin (its window history kept) on the new polar
+                self.measured.stage = self.stage
+                self.stage.measured = self.measured
             self._publish_polar()
         return SetParametersResult(successful=True)
 

@@ -19,7 +19,7 @@ Layout (degrees only here, at the user edge; ``wind:`` is the wind package's sto
         error_margin: 1.1                # margin below this -> ERROR
         min_speed_mps: 5.0               # below this mean speed the margin is "not applicable"
         window_s: 600.0                  # averaging window of the mean-wind statistics [s]
-        measured_method: zw_line_u       # regression of the measured margin (flutter.measured_methods)
+        measured_method: auto            # regression of the measured margin (flutter.measured_methods)
     wind: {...}                          # storm (see the wind package)
 
 Read by the configkit (:mod:`skewwind_ros.configkit`): bounded YAML loader, the schema is the dataclasses
@@ -36,7 +36,7 @@ from pathlib import Path
 from typing import Any
 
 from skewwind_ros.configkit import ConfigError, build, check_keys, load_yaml, option, share_path
-from skewwind_ros.flutter.measured_methods import MARGIN_METHODS
+from skewwind_ros.flutter.measured_methods import AUTO_METHOD, MARGIN_METHODS
 
 __all__ = ["TwinConfig", "AeroConfig", "FlutterConfig", "load_twin_config", "twin_config_from_dict",
            "default_config_path"]
@@ -60,13 +60,14 @@ class AeroConfig:
 class FlutterConfig:
     """Flutter-margin thresholds [-], minimum applicable mean speed [m/s], statistics window [s], and the
     named regression of the measured margin (:data:`~skewwind_ros.flutter.measured_methods.MARGIN_METHODS`;
-    default ``zw_line_u``, the one validated on the twin's quasi-steady aerodynamics, docs/flutter.md)."""
+    default ``auto``: ``zw_line_u`` for a pair of critical modes, the one validated on the twin's quasi-steady
+    aerodynamics, ``damping_line_u`` for one mode; docs/flutter.md)."""
 
     warn_margin: float = option(1.5, unit="-")
     error_margin: float = option(1.1, unit="-")
     min_speed_mps: float = option(5.0, unit="m/s", ge=0)
     window_s: float = option(600.0, unit="s", gt=0)
-    measured_method: str = option("zw_line_u", choices=tuple(MARGIN_METHODS))
+    measured_method: str = option(AUTO_METHOD, choices=(AUTO_METHOD, *MARGIN_METHODS))
 
 
 @dataclass(frozen=True)
@@ -166,8 +167,9 @@ def _validate(c: TwinConfig, src: str) -> None:
                   f"({f.warn_margin})")
     if f.min_speed_mps < 0 or f.window_s <= 0:
         raise bad("flutter", {"min_speed_mps": f.min_speed_mps, "window_s": f.window_s}, "must be >= 0 / > 0")
-    if f.measured_method not in MARGIN_METHODS:
-        raise bad("flutter.measured_method", f.measured_method, f"must be one of {list(MARGIN_METHODS)}")
+    if f.measured_method != AUTO_METHOD and f.measured_method not in MARGIN_METHODS:
+        raise bad("flutter.measured_method", f.measured_method,
+                  f"must be one of {[AUTO_METHOD, *MARGIN_METHODS]}")
     if not isinstance(c.seed, int) or c.seed < 0:
         raise bad("seed", c.seed, "must be a non-negative integer")
 

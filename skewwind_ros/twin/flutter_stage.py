@@ -39,7 +39,7 @@ import skewwind_ros.flutter as flutter_pkg
 from skewwind_ros.flutter.bridge import ModalData, select_modes
 from skewwind_ros.flutter.margin import MarginThresholds, flutter_margin_from_wind
 from skewwind_ros.flutter.measured import MarginHistory, MeasuredMargin, WindowEstimate
-from skewwind_ros.flutter.measured_methods import margin_method
+from skewwind_ros.flutter.measured_methods import margin_method, resolve_method
 from skewwind_ros.flutter.sweep import direction_sweep
 import skewwind_ros.structure as structure_pkg
 from skewwind_ros.structure.bridge import resolve_bridge_path
@@ -246,7 +246,8 @@ class MeasuredStage:
         self.modes = tuple(int(m) for m in model_modes)
         if len(self.modes) not in (1, 2):
             raise ValueError(f"measured margin: one critical mode or a pair, got {self.modes}")
-        self.method = stage.cfg.flutter.measured_method if method is None else method
+        self.method = resolve_method(stage.cfg.flutter.measured_method if method is None else method,
+                                     len(self.modes))
         try:
             margin_method(self.method, len(self.modes))
         except ValueError as exc:

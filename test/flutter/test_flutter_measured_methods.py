@@ -115,15 +115,19 @@ def test_the_measured_stage_uses_the_configured_method(method):
 
 
 def test_the_stage_refuses_a_method_that_does_not_fit_its_modes():
-    """One critical mode with the twin's default (the ZW margin of a pair): refused at construction, naming
-    the config key and the method that fits; with ``damping_line_u`` configured it runs."""
+    """One critical mode with a ZW method (the margin of a pair) named: refused at construction, naming
+    the config key and the method that fits; with ``damping_line_u`` configured, or the default ``auto``,
+    it runs."""
     from skewwind_ros.twin.flutter_stage import MeasuredStage
 
     with pytest.raises(ValueError, match=r"needs 2 critical mode\(s\), 1 given \(methods for 1: "
                                          r"\['damping_line_u'\]\) \(twin.flutter.measured_method; critical "
                                          r"modes \[3\]\)"):
-        MeasuredStage(_stage(None), [3])
+        MeasuredStage(_stage("zw_line_u"), [3])
     assert MeasuredStage(_stage("damping_line_u"), [3]).method == "damping_line_u"
+    # the default 'auto': the pair's validated line, one mode's damping line (a config that ran before runs)
+    assert MeasuredStage(_stage(None), [3]).method == "damping_line_u"
+    assert MeasuredStage(_stage(None), [0, 1]).method == "zw_line_u"
     with pytest.raises(ValueError, match="method must be one of"):
         MeasuredStage(_stage(None), [0, 1], method="quadratic")
 
@@ -131,11 +135,11 @@ def test_the_stage_refuses_a_method_that_does_not_fit_its_modes():
 def test_the_config_key_default_and_its_typos():
     """The twin's default (the package file and the schema) is the method validated on its aerodynamics; a
     wrong value names the key and the choices, a wrong key the right one."""
-    assert load_twin_config().flutter.measured_method == "zw_line_u"
-    assert twin_config_from_dict({"twin": {}, "wind": {"U": 30.0}}).flutter.measured_method == "zw_line_u"
+    assert load_twin_config().flutter.measured_method == "auto"
+    assert twin_config_from_dict({"twin": {}, "wind": {"U": 30.0}}).flutter.measured_method == "auto"
     with pytest.raises(ConfigError, match=r"x.yaml: twin.flutter.measured_method = 'zw_line': must be one of "
-                                          r"\['zw_line_u', 'zw_quadratic', 'damping_line_u'\] \(did you "
-                                          r"mean 'zw_line_u'\?\)"):
+                                          r"\['auto', 'zw_line_u', 'zw_quadratic', 'damping_line_u'\] "
+                                          r"\(did you mean 'zw_line_u'\?\)"):
         twin_config_from_dict({"twin": {"flutter": {"measured_method": "zw_line"}}, "wind": {"U": 30.0}},
                               "x.yaml")
     with pytest.raises(ConfigError, match=r"twin.flutter.measured_metod = 'zw_line_u': unknown key \(did you "
