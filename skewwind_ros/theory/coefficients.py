@@ -198,14 +198,30 @@ class CoefficientTable:
         # coefficients a[p, q] of s**p t**q:  a = H G H^T
         coef = np.einsum("pa,ijkab,qb->ijqpk", _HERMITE, G, _HERMITE)
         self._coef = coef  # (nb, nt-1, 4 [theta power q], 4 [beta power p], 6)
-        self._cells = np.ascontiguousarray(coef.reshape(-1, 4, 24))
+        # power-major cells (4 [q], 4 [p], cells, 6): gathered along the cell axis, each Horner operand is
+        # one contiguous (4, n, 6) or (n, 6) block (row-major cells made every operand a strided view)
+        self._cells = np.ascontiguousarray(coef.reshape(-1, 4, 4, 6).transpose(1, 2, 0, 3))
         self._bext, self._hb, self._ht = bext, np.diff(bext), np.diff(t)
         # uniform grids (the usual wind-tunnel layout) are located arithmetically instead of by bisection
         self._ub = bool(np.allclose(self._hb, self._hb[0], rtol=1e-12, atol=0))
         self._ut = bool(np.allclose(self._ht, self._ht[0], rtol=1e-12, atol=0))
+        self._h0 = np.array([[self._hb[0]], [self._ht[0]]])         # (2, 1) steps of both uniform grids
+        self._ij_max = np.array([[b.size - 1], [t.size - 2]], np.intp)  # (2, 1) last cell of each
 
     # -- evaluation ---------------------------------------------------------------------------------------
     def _locate(self, beta: np.ndarray, theta: np.ndarray):
+        t = self.theta
+        if self._ub and self._ut and not (theta.size and (theta.min() < t[0] or theta.max() > t[-1])):
+            # both grids uniform, theta inside: beta and theta located together, the same operations
+            x = np.empty((2, beta.size))
+            np.subtract(beta, self._bext[0], out=x[0])
+            np.mod(x[0], 2 * np.pi, out=x[0])  # in [0, 2 pi)
+            np.subtract(theta, t[0], out=x[1])
+            x /= self._h0
+            ij = x.astype(np.intp)
+            np.minimum(ij, self._ij_max, out=ij)
+            x -= ij
+            return ij[0], ij[1], x[0], x[1]
         d = np.mod(beta - self._bext[0], 2 * np.pi)  # in [0, 2 pi)
         nb = self.beta.size
         if self._ub:
@@ -217,7 +233,7 @@ class CoefficientTable:
             i = np.clip(np.searchsorted(self._bext, bw, side="right") - 1, 0, nb - 1)
             s = (bw - self._bext[i]) / self._hb[i]
         t = self.theta
-        if (theta < t[0]).any() or (theta > t[-1]).any():
+        if theta.size and (theta.min() < t[0] or theta.max() > t[-1]):
             if self.theta_outside == "raise":
                 bad = theta[(theta < t[0]) | (theta > t[-1])].ravel()[0]
                 raise ValueError(f"theta: {np.rad2deg(bad):.6g} deg is outside the coefficient table range "
@@ -248,30 +264,28 @@ class CoefficientTable:
             sl = slice(lo, lo + chunk)
             i, j, s, u = self._locate(b[sl], t[sl])
             n = s.size
-            a = np.take(self._cells, i * nt1 + j, axis=0)  # (n, 4 theta powers q, 24 = 4 beta powers p x 6)
-            u1, s1 = u[:, None], s[:, None]
-            # Horner in theta: v[:, p x 6] = sum_q a[:, q] u**q, then in beta: C = sum_p v_p s**p
-            v = a[:, 3] * u1
-            v += a[:, 2]
-            v *= u1
-            v += a[:, 1]
-            v *= u1
-            v += a[:, 0]
-            v = v.reshape(n, 4, 6)
-            _horner_cubic(v, s1, outs[0][sl])
+            a = np.take(self._cells, i * nt1 + j, axis=2)  # (4 theta powers q, 4 beta powers p, n, 6)
+            u6, s6 = np.repeat(u, 6).reshape(n, 6), np.repeat(s, 6).reshape(n, 6)
+            # Horner in theta: v[p] = sum_q a[q, p] u**q, then in beta: C = sum_p v[p] s**p
+            v = a[3] * u6
+            v += a[2]
+            v *= u6
+            v += a[1]
+            v *= u6
+            v += a[0]
+            _horner_cubic(v, s6, outs[0][sl])
             if derivatives:
                 db = outs[1][sl]  # d/ds = v1 + 2 v2 s + 3 v3 s**2, then d s / d beta = 1 / h_beta
-                np.multiply(v[:, 3], 3.0 * s1, out=db)
-                db += 2.0 * v[:, 2]
-                db *= s1
-                db += v[:, 1]
+                np.multiply(v[3], 3.0 * s6, out=db)
+                db += 2.0 * v[2]
+                db *= s6
+                db += v[1]
                 db /= self._hb[i][:, None]
-                vt = a[:, 3] * (3.0 * u1)  # d/du of the theta polynomial
-                vt += 2.0 * a[:, 2]
-                vt *= u1
-                vt += a[:, 1]
-                vt = vt.reshape(n, 4, 6)
-                dt = _horner_cubic(vt, s1, outs[2][sl])
+                vt = a[3] * (3.0 * u6)  # d/du of the theta polynomial
+                vt += 2.0 * a[2]
+                vt *= u6
+                vt += a[1]
+                dt = _horner_cubic(vt, s6, outs[2][sl])
                 dt /= self._ht[j][:, None]
                 if self.theta_outside == "hold":
                     held = (t[sl] < self.theta[0]) | (t[sl] > self.theta[-1])
@@ -544,12 +558,13 @@ def _read_numeric_csv(path: Path, header: list[str]) -> tuple[list[list[float]],
     return rows, meta, lines
 
 
-def _horner_cubic(v: np.ndarray, s1: np.ndarray, out: np.ndarray) -> np.ndarray:
-    """``out = v0 + s (v1 + s (v2 + s v3))`` in place, ``v`` (n, 4, 6), ``s1`` (n, 1); returns ``out``."""
-    np.multiply(v[:, 3], s1, out=out)
-    out += v[:, 2]
-    out *= s1
-    out += v[:, 1]
-    out *= s1
-    out += v[:, 0]
+def _horner_cubic(v: np.ndarray, s: np.ndarray, out: np.ndarray) -> np.ndarray:
+    """``out = v0 + s (v1 + s (v2 + s v3))`` in place, ``v`` (4, n, 6) (power-major: each ``v[p]``
+    contiguous), ``s`` (n, 6) or broadcastable; returns ``out``."""
+    np.multiply(v[3], s, out=out)
+    out += v[2]
+    out *= s
+    out += v[1]
+    out *= s
+    out += v[0]
     return out

@@ -18,7 +18,7 @@ import math
 import numpy as np
 
 from skewwind_ros.theory._checks import as_float, positive, rotation
-from skewwind_ros.theory.frames import T_LsdLs_entries, wind_angles, wind_angles_xyz
+from skewwind_ros.theory.frames import T_LsdLs_of, wind_angles, wind_angles_xyz
 
 __all__ = ["Forces3D", "forces_3d", "mean_forces_3d"]
 
@@ -183,11 +183,7 @@ class Forces3D:
             V -= Vm
         Tm = None
         if r is not None:
-            rows = T_LsdLs_entries(r[..., 0], r[..., 1], r[..., 2], linearised=not self.exact_rotation)
-            Tm = np.empty(r.shape + (3,))  # Ls -> Lsd
-            for i in range(3):
-                for j in range(3):
-                    Tm[..., i, j] = rows[i][j]
+            Tm = np.ascontiguousarray(T_LsdLs_of(r, linearised=not self.exact_rotation))  # Ls -> Lsd
             V = np.einsum("...ij,...j->...i", Tm, V)
         x, y, z = V[..., 0], V[..., 1], V[..., 2]
         beta, theta = wind_angles_xyz(x, y, z)

@@ -32,7 +32,7 @@ __all__ = [
     "T_LsLw_partials",
     "T_LwGw",
     "T_LsdLs",
-    "T_LsdLs_entries",
+    "T_LsdLs_of",
     "T_LsLnw",
     "block6",
     "element_frames",
@@ -328,30 +328,52 @@ def T_LsdLs(delta_r, linearised: bool = False) -> np.ndarray:
     ``(R_X(rx) R_Y(ry) R_Z(rz))^T`` (eq. 28) or its linearisation ``I - [delta_r]x`` (eq. 29). (..., 3, 3).
     """
     r = as_float("delta_r", delta_r, shape_tail=(3,))
-    rows = T_LsdLs_entries(r[..., 0], r[..., 1], r[..., 2], linearised)
-    out = np.empty(r.shape[:-1] + (3, 3))
-    for i in range(3):
-        for j in range(3):
-            out[..., i, j] = rows[i][j]
-    return out
+    return T_LsdLs_of(r, linearised)
 
 
-def T_LsdLs_entries(rx: np.ndarray, ry: np.ndarray, rz: np.ndarray, linearised: bool = False) -> tuple:
-    """The entries of :func:`T_LsdLs` as nested rows ``E[i][j]`` (arrays shaped like ``rx``, or the float
-    constants 0 and 1 of the linearisation), from the rotation components given separately (eqs. 28-29).
+#: T_LsdLs (row-major entries (i, j)) as ``w[a] w[b] w[c] + w[d] w[e]`` of the vector
+#: ``w = [1, 0, cx, cy, cz, sx, sy, sz, -cz, -sx, -sy, -sz]`` (c_, s_ the cosines and sines of the rotation
+#: components): the closed form of ``(R_X R_Y R_Z)^T`` (eqs. 7-9, 28) with
+#: ``R = [[cy cz, -cy sz, sy], [sx sy cz + cx sz, cx cz - sx sy sz, -sx cy],
+#: [sx sz - cx sy cz, sx cz + cx sy sz, cx cy]]``; rows a, b, c, d, e of the table, columns (i, j)
+_TSD_EXACT = np.array([(3, 5, 2, 3, 5, 2, 6, 9, 2),
+                       (4, 6, 6, 11, 6, 6, 0, 3, 3),
+                       (0, 4, 8, 0, 11, 7, 0, 0, 0),
+                       (1, 2, 5, 1, 2, 5, 1, 1, 1),
+                       (1, 7, 7, 1, 4, 4, 1, 1, 1)])
+#: the same for the linearisation ``I - [r]x`` (eq. 29) with ``w = [1, 0, rx, ry, rz, -rx, -ry, -rz]``
+_TSD_LINEAR = np.array([(0, 4, 6, 7, 0, 2, 3, 5, 0), (0,) * 9, (0,) * 9, (1,) * 9, (1,) * 9])
 
-    Closed form of ``(R_X(rx) R_Y(ry) R_Z(rz))^T`` (eqs. 7-9): with c_, s_ the cosines and sines,
-    ``R = [[cy cz, -cy sz, sy], [sx sy cz + cx sz, cx cz - sx sy sz, -sx cy],
-    [sx sz - cx sy cz, sx cz + cx sy sz, cx cy]]``.
+
+def T_LsdLs_of(r: np.ndarray, linearised: bool = False) -> np.ndarray:
+    """:func:`T_LsdLs` of rotations ``r`` (..., 3) known to be finite floats (no input conversion: for inner
+    loops), (..., 3, 3), a view of component-major work arrays.
+
+    Vectorised over the nine entries: the cosines and sines of all components in two calls, every entry
+    ``w[a] w[b] w[c] + w[d] w[e]`` of one gathered array (``_TSD_EXACT``), products in the order of the
+    closed form (``(sx sy) cz + cx sz``), so each entry is the closed form's to the bit.
     """
+    lead = r.shape[:-1]
+    rT = r.reshape(-1, 3).T  # (3, N)
     if linearised:
-        return ((1.0, rz, -ry), (-rz, 1.0, rx), (ry, -rx, 1.0))
-    cx, sx, cy, sy, cz, sz = np.cos(rx), np.sin(rx), np.cos(ry), np.sin(ry), np.cos(rz), np.sin(rz)
-    sxsy, cxsy = sx * sy, cx * sy
-    R = ((cy * cz, -cy * sz, sy),
-         (sxsy * cz + cx * sz, cx * cz - sxsy * sz, -sx * cy),
-         (sx * sz - cxsy * cz, sx * cz + cxsy * sz, cx * cy))
-    return tuple(tuple(R[j][i] for j in range(3)) for i in range(3))
+        w = np.empty((8, rT.shape[1]))
+        w[2:5] = rT
+        np.negative(rT, out=w[5:8])
+        idx = _TSD_LINEAR
+    else:
+        w = np.empty((12, rT.shape[1]))
+        np.cos(rT, out=w[2:5])
+        np.sin(rT, out=w[5:8])
+        np.negative(w[4:8], out=w[8:12])
+        idx = _TSD_EXACT
+    w[0] = 1.0
+    w[1] = 0.0
+    G = w.take(idx, axis=0)  # (5, 9, N)
+    T = G[0] * G[1]
+    T *= G[2]
+    G[3] *= G[4]
+    T += G[3]
+    return T.T.reshape(lead + (3, 3))
 
 
 def wind_vector_Ls(beta, theta, U=1.0) -> np.ndarray:

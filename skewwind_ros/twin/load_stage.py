@@ -164,10 +164,12 @@ class LoadStage:
                           slice(None) if len(idx) == self.layout.n_elements and np.array_equal(
                               idx, np.arange(len(idx))) else idx)
                          for c, idx in zip(ae.coeffs, ae.groups)]
-        D, Dd = m[:, :6], m[:, 6:]
+        # the motion with the table's leading axes (a broadcast inside Forces3D costs more than the product)
+        mb = m if m.ndim == a.ndim else np.broadcast_to(m, a.shape[:-2] + m.shape)
+        D, Dd = mb[..., :6], mb[..., 6:]
         if len(self._f3d) == 1 and isinstance(self._f3d[0][1], slice):  # one section: no gather/scatter
             return self._f3d[0][0](a, Delta_Gw=D, Delta_dot_Gw=Dd)
         f = np.empty(a.shape[:-1] + (6,))
         for f3d, idx in self._f3d:
-            f[:, idx] = f3d(a[:, idx], Delta_Gw=D[idx], Delta_dot_Gw=Dd[idx])
+            f[:, idx] = f3d(a[:, idx], Delta_Gw=D[:, idx], Delta_dot_Gw=Dd[:, idx])
         return f
