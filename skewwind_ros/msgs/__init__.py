@@ -355,6 +355,9 @@ class _Stamp:
         self.sec, self.nanosec = divmod(t_ns, _NS)
 
 
+_F8 = np.dtype("<f8")
+
+
 class _LocalHeader:
     __slots__ = ("stamp", "frame_id")
 
@@ -371,30 +374,40 @@ class LocalTable:
     (byte for byte).
     """
 
-    __slots__ = ("table", "fields", "header", "height", "width", "_t_ns")
+    __slots__ = ("table", "fields", "header", "height", "width", "_t_ns", "passed")
 
-    def __init__(self, table: np.ndarray, fields: tuple[str, ...], t_ns: int, frame_id: str):
+    def __init__(self, table: np.ndarray, fields: tuple[str, ...], t_ns: int, frame_id: str,
+                 passed: tuple | None = None):
         self.table, self.fields, self._t_ns = table, fields, t_ns
         self.header = _LocalHeader(t_ns, frame_id)
         self.height, self.width = table.shape[0], table.shape[1]
+        #: what the producer's plausibility gate verified on every row (e.g. ``twin.gates.loads_key``), so
+        #: a consumer in the same process with the same limits need not gate again; None: nothing
+        self.passed = passed
 
     def to_cloud(self) -> PointCloud2:
         """The PointCloud2 of this table (:func:`table_to_cloud`)."""
         return table_to_cloud(self.table, self.fields, self._t_ns, self.header.frame_id)
 
 
-def local_table(table: np.ndarray, fields: Sequence[str], t_ns: int, frame_id: str) -> LocalTable:
+def local_table(table: np.ndarray, fields: Sequence[str], t_ns: int, frame_id: str, *, owned: bool = False,
+                passed: tuple | None = None) -> LocalTable:
     """A :class:`LocalTable` of a (T, N, C) table: the checks of :func:`table_to_cloud` (shape, finite
     values: the same ValueError), the values copied once (the producer may reuse its array) into a read-only
-    float64 array; ``t_ns`` [ns] the stamp of the first row."""
+    float64 array; ``t_ns`` [ns] the stamp of the first row. ``owned``: the producer hands its (fresh)
+    array over and never writes to it again: no copy when it is C-contiguous float64 (it is made read-only).
+    ``passed``: :attr:`LocalTable.passed`."""
     fields = tuple(fields)
-    a = np.array(table, dtype="<f8", order="C")  # a copy, always
+    if owned and isinstance(table, np.ndarray) and table.dtype == _F8 and table.flags.c_contiguous:
+        a = table
+    else:
+        a = np.array(table, dtype="<f8", order="C")  # a copy
     _check_table(a, fields)
     t_ns = int(t_ns)
     if t_ns < 0:
         raise ValueError(f"stamp must be non-negative, got t_ns={t_ns}")
     a.flags.writeable = False  # one object may serve several in-process subscribers
-    return LocalTable(a, fields, t_ns, frame_id)
+    return LocalTable(a, fields, t_ns, frame_id, passed)
 
 
 def _local_to_table(msg: LocalTable, fields: Sequence[str] | None, width: int | None,

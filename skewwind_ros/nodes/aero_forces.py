@@ -51,6 +51,7 @@ class AeroForcesNode(TwinNode):
         s = qos.stream(self.mode)
         self.limits = self.gate_limits("wind_speed_mps", "wind_vertical_mps", "wind_inclination_rad",
                                        "force_npm", "moment_nmpm")
+        self._passed = gates.loads_key(self.limits)
         self._last_w: np.ndarray | None = None  # last plausible wind row (E, 6)
         self.pub = self.stream_publisher(PointCloud2, FORCE_TOPIC, s)
         self.guard = StampGuard(WIND_TOPIC, self.future_tolerance_s)
@@ -82,15 +83,17 @@ class AeroForcesNode(TwinNode):
         self.health.ok("forces", f"{self.cfg.aero.mode} {self.cfg.aero.model}, {self.E} elements")
 
     def _publish(self, F: np.ndarray, t0_ns: int) -> bool:
-        if not np.all(np.isfinite(F)):
-            self.health.fault("forces", f"non-finite force at t={t0_ns} ns: step skipped", error=True)
-            return False
-        v = gates.loads(F, self.limits)
+        v = gates.loads(F, self.limits)  # NaN/inf fail it too (checked by name below)
         if not v.all_ok:
-            self.health.fault("forces", f"implausible force at t={t0_ns} ns: {v.reason}: step skipped",
-                              {"stamp_ns": t0_ns}, error=True)
+            if not np.all(np.isfinite(F)):
+                self.health.fault("forces", f"non-finite force at t={t0_ns} ns: step skipped", error=True)
+            else:
+                self.health.fault("forces", f"implausible force at t={t0_ns} ns: {v.reason}: step skipped",
+                                  {"stamp_ns": t0_ns}, error=True)
             return False
-        publish_table(self.pub, FORCE_TOPIC, F, t0_ns, "bridge")
+        # F is the load stage's fresh array (handed over without a copy in the composed mode), with the
+        # verdict: the structure node in the same process does not gate it again
+        publish_table(self.pub, FORCE_TOPIC, F, t0_ns, "bridge", owned=True, passed=self._passed)
         self.output_resumed()
         return True
 

@@ -18,7 +18,9 @@ Tables are handed over without bytes: the producers publish through :func:`publi
 in-process subscribers a :class:`skewwind_ros.msgs.LocalTable` (the table copied once, read-only, with the
 stamp, frame and fields; ``msgs.cloud_to_table`` reads it as it reads a PointCloud2) and packs the
 PointCloud2 (``msgs.table_to_cloud``, the same bytes as with separate processes) only when something outside
-the process subscribes. Received tables are read-only, so one object can serve several subscribers.
+the process subscribes. Received tables are read-only, so one object can serve several subscribers. A table
+carries what its producer's plausibility gate verified (``LocalTable.passed``): the structure node does not
+gate the forces a second time when aero_forces in the same process passed them under the same limits.
 A publisher outside the process on one of these topics is not received in the composed mode (the
 in-process producer owns the stream); the subscribing node names it on /diagnostics (item ``composed``).
 """
@@ -102,11 +104,14 @@ class LocalPublisher:
             self.pub.publish(msg)
         self.reg.deliver(self.topic, msg)
 
-    def publish_table(self, table, t_ns: int, frame_id: str) -> None:
+    def publish_table(self, table, t_ns: int, frame_id: str, owned: bool = False,
+                      passed: tuple | None = None) -> None:
         """A (T, N, C) table of this stream: a :class:`~skewwind_ros.msgs.LocalTable` to the in-process
-        subscribers, its PointCloud2 (packed here, byte for byte ``msgs.table_to_cloud``) to the middleware
-        only when something outside subscribes. ValueError as ``msgs.table_to_cloud`` (nothing is sent)."""
-        lt = msgs.local_table(table, msgs.TABLES[self.topic].fields, t_ns, frame_id)
+        subscribers (``owned``, ``passed``: :func:`msgs.local_table`), its PointCloud2 (packed here, byte for
+        byte ``msgs.table_to_cloud``) to the middleware only when something outside subscribes. ValueError
+        as ``msgs.table_to_cloud`` (nothing is sent)."""
+        lt = msgs.local_table(table, msgs.TABLES[self.topic].fields, t_ns, frame_id, owned=owned,
+                              passed=passed)
         if self.pub.get_subscription_count() > 0:
             self.pub.publish(lt.to_cloud())
         self.reg.deliver(self.topic, lt)
@@ -131,11 +136,14 @@ class LocalSubscription:
         return max(0, self.node.count_publishers(self.topic) - self.reg.local_publishers(self.topic))
 
 
-def publish_table(pub, topic: str, table, t_ns: int, frame_id: str) -> None:
+def publish_table(pub, topic: str, table, t_ns: int, frame_id: str, *, owned: bool = False,
+                  passed: tuple | None = None) -> None:
     """Publish a (T, N, C) table of ``topic`` (layout ``msgs.TABLES[topic]``, first row stamped ``t_ns``
     [ns]) on a stream publisher: in the composed mode handed over without packing
-    (:meth:`LocalPublisher.publish_table`), otherwise as the PointCloud2 of ``msgs.table_to_cloud``."""
+    (:meth:`LocalPublisher.publish_table`; ``owned``: the caller never writes to ``table`` again, so it is
+    handed over without a copy; ``passed``: what the caller's gate verified, :attr:`msgs.LocalTable.passed`),
+    otherwise as the PointCloud2 of ``msgs.table_to_cloud``."""
     if isinstance(pub, LocalPublisher):
-        pub.publish_table(table, t_ns, frame_id)
+        pub.publish_table(table, t_ns, frame_id, owned, passed)
     else:
         pub.publish(msgs.table_to_cloud(table, msgs.TABLES[topic].fields, t_ns, frame_id))

@@ -140,6 +140,7 @@ class StructureNode(TwinNode):
         self.dt_ns = self.cfg.dt_ns
         self.model = StructureStage(self.cfg, self.layout)
         self.limits = self.gate_limits("force_npm", "moment_nmpm", "acceleration_mps2", "displacement_m")
+        self._passed = gates.loads_key(self.limits)
         self._last_f: np.ndarray | None = None   # last plausible load row (E, 6)
         s = qos.stream(self.mode)
         self.guard = StampGuard(FORCE_TOPIC, self.future_tolerance_s)
@@ -240,14 +241,19 @@ class StructureNode(TwinNode):
                                                          "bridge"))
             self._rows = []
 
-    def _gate(self, F: np.ndarray, t0: int) -> np.ndarray:
-        """Rows of ``F`` beyond the load gate replaced by the last plausible row (zero before the first)."""
+    def _gate(self, F: np.ndarray, t0: int, passed: tuple | None = None) -> np.ndarray:
+        """Rows of ``F`` beyond the load gate replaced by the last plausible row (zero before the first).
+        ``passed``: the producer's verdict in the composed mode (``msgs.LocalTable.passed``); the gate is not
+        run again when aero_forces passed the table under this node's limits."""
+        if passed is not None and passed == self._passed:
+            self._last_f = F[-1]  # a read-only table: kept without a copy
+            return F
         v = gates.loads(F, self.limits)
         if not v.all_ok:
             F = gates.hold_last(F, v.ok, self._last_f if self._last_f is not None else np.zeros(F.shape[1:]))
             self.health.drop("forces", FORCE_TOPIC, t0, f"implausible: {v.reason}; {v.n_bad} row(s) not "
                              "integrated, the last plausible load held instead", "range", {"rows": v.n_bad})
-        self._last_f = np.array(F[-1])
+        self._last_f = F[-1] if not F.flags.writeable else np.array(F[-1])
         return F
 
     def _on_forces(self, m: PointCloud2) -> None:
@@ -284,7 +290,7 @@ class StructureNode(TwinNode):
                                f"{self._gap_k})")
                 self._gap_k = None
         self.expected_k = k0 + F.shape[0]
-        F = self._gate(F, t0)
+        F = self._gate(F, t0, getattr(m, "passed", None))
         out = self.model.step(F)
         if out is None:
             self.health.fault("state", f"non-finite state at step {k0}: reset to rest", error=True)
@@ -300,11 +306,11 @@ class StructureNode(TwinNode):
         t_last = t0 + (n - 1) * self.dt_ns
         if self.mode == "lockstep" or self.cfg.aero.mode == "nonlinear":
             # motion first: the critical path of the non-linear loop and the lockstep completion signal
-            publish_table(self.pub_motion, MOTION_TOPIC, out.motion[None], t_last, "bridge")
+            publish_table(self.pub_motion, MOTION_TOPIC, out.motion[None], t_last, "bridge", owned=True)
             self._publish_sensors(out.sensors, t0)
         else:  # live linear: the prediction first (latency); motion only for observers
             self._publish_sensors(out.sensors, t0)
-            publish_table(self.pub_motion, MOTION_TOPIC, out.motion[None], t_last, "bridge")
+            publish_table(self.pub_motion, MOTION_TOPIC, out.motion[None], t_last, "bridge", owned=True)
         if self.mode == "live":  # age of the block's newest sample when its prediction went out
             mono = time.monotonic()
             self._first_out = self._first_out or mono

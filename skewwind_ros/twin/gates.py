@@ -33,8 +33,8 @@ import math
 
 import numpy as np
 
-__all__ = ["Limits", "Verdict", "SpikeFilter", "wind_samples", "wind_table", "loads", "responses", "ahead_s",
-           "hold_last"]
+__all__ = ["Limits", "Verdict", "SpikeFilter", "wind_samples", "wind_table", "loads", "loads_key",
+           "responses", "ahead_s", "hold_last"]
 
 
 @dataclass(frozen=True)
@@ -240,6 +240,12 @@ def loads(F: np.ndarray, lim: Limits) -> Verdict:
         (f > lim.force_npm, f, "force {v:.4g} N/m above the limit " + f"{lim.force_npm:g} N/m"),
         (m > lim.moment_nmpm, m, "moment {v:.4g} N m/m above the limit " + f"{lim.moment_nmpm:g} N m/m"),
     ])
+
+
+def loads_key(lim: Limits) -> tuple:
+    """What a load table that passed :func:`loads` under ``lim`` carries to a consumer in the same process
+    (``msgs.LocalTable.passed``): equal keys, equal verdict, so the consumer need not gate it again."""
+    return ("loads", lim.force_npm, lim.moment_nmpm)
 
 
 def responses(S: np.ndarray, lim: Limits) -> Verdict:

@@ -29,6 +29,24 @@ def test_table_rejects_nan_and_names_the_field():
         msgs.table_to_cloud(a, ("u", "v", "w"), 0, "bridge")
 
 
+def test_local_table_owned_is_handed_over_without_a_copy_and_carries_the_gate_verdict():
+    """owned=True: a fresh C-contiguous float64 array is the table itself (made read-only), anything else is
+    copied; the producer's verdict (passed) travels with it; the checks stay (non-finite refused)."""
+    from skewwind_ros.twin import gates
+
+    fields = msgs.TABLES[FORCE_TOPIC].fields
+    a = np.ones((1, 4, 6))
+    key = gates.loads_key(gates.Limits())
+    lt = msgs.local_table(a, fields, 5, "bridge", owned=True, passed=key)
+    assert lt.table is a and not a.flags.writeable and lt.passed == key
+    b = np.ones((1, 4, 12))[..., :6]  # a strided view: copied
+    lt = msgs.local_table(b, fields, 5, "bridge", owned=True)
+    assert not np.shares_memory(lt.table, b) and b.flags.writeable and lt.passed is None
+    assert key != gates.loads_key(gates.Limits(force_npm=1e6)) and key == gates.loads_key(gates.Limits())
+    with pytest.raises(ValueError, match="non-finite"):
+        msgs.local_table(np.full((1, 4, 6), np.nan), fields, 5, "bridge", owned=True)
+
+
 @pytest.mark.parametrize(("kw", "match"), [
     ({"width": 4}, "wrong array size"),
     ({"frame_id": "enu"}, "wrong frame"),
