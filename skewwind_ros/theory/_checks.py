@@ -22,7 +22,9 @@ def as_float(name: str, x, *, shape_tail: tuple[int, ...] = ()) -> np.ndarray:
         if a.ndim < n or tuple(a.shape[-n:]) != tuple(shape_tail):
             want = ", ".join(map(str, shape_tail))
             raise ValueError(f"{name}: expected shape (..., {want}), got {a.shape}")
-    if not np.isfinite(a).all():
+    # one reduction first (NaN/inf propagate into the sum); the element test only when it is not finite
+    # (a NaN/inf, or finite values whose sum overflows)
+    if not np.isfinite(a.sum()) and not np.isfinite(a).all():
         bad = np.argwhere(~np.isfinite(a))
         first = tuple(int(i) for i in bad[0]) if bad.size else ()
         raise ValueError(f"{name}: contains non-finite values (NaN/inf), first at index {first}")

@@ -277,7 +277,8 @@ def wind_angles_xyz(x: np.ndarray, y: np.ndarray, z: np.ndarray) -> tuple[np.nda
     """:func:`wind_angles` of the components ``x, y, z`` (same shapes, finite, in Ls) given separately (no
     input conversion: for inner loops that hold the components already); same results and error."""
     h = np.hypot(x, y)
-    if (h <= 1e-12 * np.maximum(np.sqrt(h * h + z * z), 1e-300)).any():
+    # |(x, y)| <= 1e-12 |z| (then also 1e-12 |U|, to 1e-24; a zero vector too): the yaw is undefined
+    if (h <= 1e-12 * np.abs(z)).any():
         raise ValueError("U_Ls: wind (anti)parallel to the element z axis (theta = +-90 deg): yaw undefined")
     beta = np.arctan2(-x, y)
     if np.ndim(beta):
