@@ -140,10 +140,9 @@ def _point_fields(fields: Sequence[str]) -> list[PointField]:
 
 
 def _all_finite(a: np.ndarray) -> bool:
-    """Every value of ``a`` finite: a finite sum proves it (one reduction, no temporary array); a sum that is
-    not finite (a NaN/inf, or finite values that overflow) is decided value by value."""
-    with np.errstate(over="ignore", invalid="ignore"):
-        return bool(np.isfinite(a.sum())) or bool(np.isfinite(a).all())
+    """Every value of ``a`` finite: its smallest and largest values are (NaN and inf are among them), by two
+    reductions without a temporary array or an error-state context; True for an empty ``a``."""
+    return not a.size or (math.isfinite(a.min()) and math.isfinite(a.max()))
 
 
 def _set_data(m: PointCloud2, a: np.ndarray) -> None:

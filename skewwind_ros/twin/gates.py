@@ -253,9 +253,11 @@ def responses(S: np.ndarray, lim: Limits) -> Verdict:
     [m] (3:6) in Gs (the layout of /skewwind/predicted/sensors)."""
     S = np.asarray(S, float)
     with np.errstate(invalid="ignore", over="ignore"):
-        if (_squares_below((S[..., :3] ** 2).sum(-1), lim.acceleration_mps2)  # fast path, as above
-                and _squares_below((S[..., 3:6] ** 2).sum(-1), lim.displacement_m)):
-            return _all_passed(S.shape[0])
+        if S.ndim == 3 and S.shape[2] == 6 and S.size:  # fast path, as above: both sums of squares at once
+            sq = S * S
+            mx = sq.reshape(S.shape[:2] + (2, 3)).sum(-1).max(axis=(0, 1))  # [acceleration^2, displacement^2]
+            if _squares_below(mx[:1], lim.acceleration_mps2) and _squares_below(mx[1:], lim.displacement_m):
+                return _all_passed(S.shape[0])
         a = np.linalg.norm(S[..., :3], axis=-1)
         d = np.linalg.norm(S[..., 3:6], axis=-1)
     return _verdict(S.shape[0], [
