@@ -135,13 +135,23 @@ class Forces3D:
             self._mean = m if self.T_GwX is None else _apply6(np.swapaxes(self.T_GwX, -1, -2), m)
         return self._mean
 
-    def __call__(self, a_Gw, Delta_Gw=None, Delta_dot_Gw=None, *, buffeting: bool = True) -> np.ndarray:
+    def __call__(self, a_Gw, Delta_Gw=None, Delta_dot_Gw=None, *, buffeting: bool = True,
+                 motion=None) -> np.ndarray:
         """Forces (..., E, 6) in Gw (or X) for turbulence ``a_Gw`` (..., E, 3) in Gw and optional element
-        motion (..., E, 6) in Gw (or X)."""
+        motion (..., E, 6) in Gw (or X). ``motion`` (..., E, 12): both in one array, ``[Delta, Delta_dot]``
+        (the twin's element motion), instead of ``Delta_Gw`` and ``Delta_dot_Gw``: the rotations and the
+        translational velocities are then read in place (adjacent columns 3:9)."""
         E = self.E
         a = as_float("a_Gw", a_Gw, shape_tail=(E, 3))
-        D = None if Delta_Gw is None else as_float("Delta_Gw", Delta_Gw, shape_tail=(E, 6))
-        Dd = None if Delta_dot_Gw is None else as_float("Delta_dot_Gw", Delta_dot_Gw, shape_tail=(E, 6))
+        M = None
+        if motion is not None:
+            if Delta_Gw is not None or Delta_dot_Gw is not None:
+                raise ValueError("motion: give either motion or Delta_Gw/Delta_dot_Gw, not both")
+            M = as_float("motion", motion, shape_tail=(E, 12))
+            D, Dd = M[..., :6], M[..., 6:]
+        else:
+            D = None if Delta_Gw is None else as_float("Delta_Gw", Delta_Gw, shape_tail=(E, 6))
+            Dd = None if Delta_dot_Gw is None else as_float("Delta_dot_Gw", Delta_dot_Gw, shape_tail=(E, 6))
         leads = [x.shape[:-2] for x in (a, D, Dd) if x is not None]
         lead = leads[0] if all(s == leads[0] for s in leads) else np.broadcast_shapes(*leads)
         n = math.prod(lead)
@@ -152,17 +162,28 @@ class Forces3D:
             return x.reshape(n, E, k) if x.shape[:-2] == lead else np.broadcast_to(x, lead + (E, k)).reshape(
                 n, E, k)
 
-        a2, D2, Dd2 = flat(a, 3), flat(D, 6), flat(Dd, 6)
-        out = np.empty((n, E, 6))
+        if M is not None:
+            M2 = flat(M, 12)
+            a2, D2, Dd2 = flat(a, 3), M2[..., :6], M2[..., 6:]
+        else:
+            M2, (a2, D2, Dd2) = None, (flat(a, 3), flat(D, 6), flat(Dd, 6))
         step = max(1, _BLOCK // max(E, 1))  # rows per block: keeps the intermediates in cache
-        for lo in range(0, n, step):
-            sl = slice(lo, lo + step)
-            out[sl] = self._block(a2[sl], None if D2 is None else D2[sl], None if Dd2 is None else Dd2[sl])
+
+        def block(sl):
+            return self._block(a2[sl], None if D2 is None else D2[sl], None if Dd2 is None else Dd2[sl],
+                               None if M2 is None else M2[sl])
+
+        if n <= step:  # one block (a time step): its array is the result
+            out = block(slice(None))
+        else:
+            out = np.empty((n, E, 6))
+            for lo in range(0, n, step):
+                out[lo:lo + step] = block(slice(lo, lo + step))
         if buffeting:
             out -= self.mean
         return out.reshape(lead + (E, 6))
 
-    def _block(self, a, D, Dd):
+    def _block(self, a, D, Dd, M=None):
         """eqs. 22-27, 30-31, 34-35/52-54 for (rows, E) samples; returns (rows, E, 6) f_ad in Gw (or X).
 
         ``U~~_Ls = T_LsGw (a + [U, 0, 0]) - T_LsX Delta_dot_X`` (eqs. 22-26), ``U~~_Lsd = T_LsdLs U~~_Ls``
@@ -173,7 +194,10 @@ class Forces3D:
         V = _einsum("eij,...ej->...ei", self.T, a)
         V += self._U_Ls
         # the motion in Ls: rows [rotation, translational velocity] (..., E, 2, 3) @ T_LsX^T
-        if D is not None and Dd is not None:
+        if M is not None:  # [Delta, Delta_dot] in one array: rows [rotation, velocity] are columns 3:9
+            mo = np.matmul(M[..., 3:9].reshape(M.shape[:-1] + (2, 3)), self._TXt)
+            r, Vm = mo[..., 0, :], mo[..., 1, :]
+        elif D is not None and Dd is not None:
             mo = np.matmul(np.stack([D[..., 3:], Dd[..., :3]], axis=-2), self._TXt)
             r, Vm = mo[..., 0, :], mo[..., 1, :]
         else:

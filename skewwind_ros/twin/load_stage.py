@@ -166,10 +166,9 @@ class LoadStage:
                          for c, idx in zip(ae.coeffs, ae.groups)]
         # the motion with the table's leading axes (a broadcast inside Forces3D costs more than the product)
         mb = m if m.ndim == a.ndim else np.broadcast_to(m, a.shape[:-2] + m.shape)
-        D, Dd = mb[..., :6], mb[..., 6:]
         if len(self._f3d) == 1 and isinstance(self._f3d[0][1], slice):  # one section: no gather/scatter
-            return self._f3d[0][0](a, Delta_Gw=D, Delta_dot_Gw=Dd)
+            return self._f3d[0][0](a, motion=mb)
         f = np.empty(a.shape[:-1] + (6,))
         for f3d, idx in self._f3d:
-            f[:, idx] = f3d(a[:, idx], Delta_Gw=D[:, idx], Delta_dot_Gw=Dd[:, idx])
+            f[:, idx] = f3d(a[:, idx], motion=mb[:, idx])
         return f

@@ -184,6 +184,13 @@ def test_prepared_forces_equal_forces_3d_and_check_fixed_inputs_once():
         Dd = rng.normal(size=(2, 6, 6)) * 0.5
         ref = th.forces_3d(tab, T, Uv, a, B, Delta_Gw=D, Delta_dot_Gw=Dd)
         assert np.array_equal(f3d(a, D, Dd), ref)
+        # the motion as one (..., E, 12) array [Delta, Delta_dot]: the same numbers, a broadcast one too
+        assert np.array_equal(f3d(a, motion=np.concatenate([D, Dd], -1)), ref)
+        assert np.array_equal(f3d(a, motion=np.concatenate([D[0], Dd[0]], -1)), f3d(a, D[0], Dd[0]))
+    with pytest.raises(ValueError, match="not both"):
+        f3d(a, D, motion=np.zeros((2, 6, 12)))
+    with pytest.raises(ValueError, match="motion"):
+        f3d(a, motion=np.zeros((2, 6, 6)))
     assert np.array_equal(f3d.mean, th.mean_forces_3d(tab, T, Uv, B))
     assert np.array_equal(f3d(a, buffeting=False), th.forces_3d(tab, T, Uv, a, B, buffeting=False))
     bad = T.copy()
