@@ -28,7 +28,8 @@ def parse_trend(text: str | bytes) -> dict[str, Any]:
     """The measured-margin trend document (``/skewwind/flutter/measured_trend``, JSON; docs/topics.md) as
     the dashboard keeps it: ``U_mps`` [m/s], ``y``, ``y_std``, the fit (``coef`` in increasing powers of
     ``variable``, ``U`` or ``U2``) sampled into ``fit_U_mps``/``fit_y`` for the chart, ``U_cr_mps``,
-    ``U_lo_mps``, ``U_hi_mps`` (None: unknown / unbounded), ``U_cr_predicted_mps``. ValueError naming the
+    ``U_lo_mps``, ``U_hi_mps`` (None: unknown / unbounded), ``U_cr_predicted_mps``, ``method`` (the named
+    regression, flutter/measured_methods.py; '' when the document has none). ValueError naming the
     problem for NaN anywhere, unequal or overlong lists, a malformed fit.
     """
     if isinstance(text, bytes):
@@ -75,6 +76,7 @@ def parse_trend(text: str | bytes) -> dict[str, Any]:
                          f"coefficients, got {len(coef)}")
     out = {"usable": bool(doc.get("usable", False)), "reason": str(doc.get("reason", ""))[:300],
            "indicator": str(doc.get("indicator", ""))[:64], "variable": variable,
+           "method": str(doc.get("method", ""))[:64],
            "U_mps": U, "y": y, "y_std": y_std, "coef": coef,
            **{k: opt(k) for k in ("U_cr_mps", "U_lo_mps", "U_hi_mps", "U_data_max_mps",
                                   "U_cr_predicted_mps")},

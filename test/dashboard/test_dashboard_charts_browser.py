@@ -84,7 +84,8 @@ def test_history_charts_draw_the_feed_and_zoom(procs, browser):
 
 
 PURPLE, BLACK = (0x6A, 0x1B, 0x9A), (0x22, 0x22, 0x22)
-TREND = {"usable": True, "reason": "", "indicator": "damping", "variable": "U", "degree": 1, "level": 0.95,
+TREND = {"usable": True, "reason": "", "indicator": "damping", "method": "damping_line_u", "variable": "U",
+         "degree": 1, "level": 0.95,
          "U_cr_mps": 50.0, "U_lo_mps": 44.0, "U_hi_mps": 58.0, "windows": 4, "U_data_max_mps": 30.0,
          "birge": 1.0, "U_mps": [12.0, 18.0, 24.0, 30.0], "y": [0.038, 0.032, 0.026, 0.02],
          "y_std": [0.002, 0.002, 0.002, 0.003], "coef": [0.05, -0.001], "notes": [],
@@ -116,7 +117,7 @@ def test_estimate_and_damping_trend_panels_draw(procs, browser):
     t = browser.execute_script("return window.__skewwind.trend")
     assert t["curve"] > 50 and t["umax"] == pytest.approx(1.1 * 62.0)
     info = browser.execute_script("return document.getElementById('trend-info').textContent")
-    assert "measured U_cr 50.0 m/s [44.0, 58.0] from 4 windows; predicted 62.0 m/s" in info
+    assert "measured U_cr 50.0 m/s [44.0, 58.0] from 4 windows (damping_line_u); predicted 62.0 m/s" in info
     ARTIFACTS.mkdir(exist_ok=True)
     assert browser.save_screenshot(str(ARTIFACTS / "dashboard_estimate_trend.png"))
     browser.execute_script("document.getElementById('chart-estimate').scrollIntoView()")

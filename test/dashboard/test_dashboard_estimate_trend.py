@@ -102,6 +102,9 @@ def test_trend_keeps_the_windows_and_samples_the_fit():
     # the fit crosses zero at the stated U_cr (independent: the root of the line)
     assert float(np.interp(0.0, -y, u)) == pytest.approx(50.0)
     json.dumps(s.snapshot(), allow_nan=False)
+    assert tr["method"] == ""  # a document without a named regression
+    s.set_flutter_trend(json.dumps(_trend(method="zw_line_u")))
+    assert s.snapshot()["flutter_trend"]["method"] == "zw_line_u"  # the dashboard names the regression
 
 
 def test_trend_in_U_squared():

@@ -259,7 +259,7 @@
       const f = (v) => (v === null || v === undefined ? "-" : v.toFixed(1));
       info.textContent = !tr ? "no trend document yet" : tr.usable
         ? "measured U_cr " + f(tr.U_cr_mps) + " m/s [" + f(tr.U_lo_mps) + ", " + (tr.U_hi_mps === null ? "\u221e" : f(tr.U_hi_mps)) +
-          "] from " + U.length + " windows; predicted " + (pred === null ? "none below the solver's limit" : f(pred) + " m/s")
+          "] from " + U.length + " windows" + (tr.method ? " (" + tr.method + ")" : "") + "; predicted " + (pred === null ? "none below the solver's limit" : f(pred) + " m/s")
         : "no measured margin: " + tr.reason;
     }
     probe.trend = { points: U.length, curve: curve, umax: umax, lo: lo, hi: hi };
