@@ -181,34 +181,62 @@ class ModalAero:
     def frequency_dependent(self) -> bool:
         return bool(getattr(self.se, "frequency_dependent", True))
 
-    def modal_matrices(self, lam: float, omega):
-        """(K~_ae, C~_ae) (..., nm, nm) at scale lam and frequency omega [rad/s] (scalar or (m,))."""
-        om = np.asarray(omega, dtype=float)
+    def _kind(self):
+        """How the modal matrices are made, decided once: ('unit', K1, C1) frequency independent,
+        ('basis', r, Kb, Cb, derivatives) one reduced frequency for the girder, or ('project',)."""
+        kind = self._cache.get("kind")
+        if kind is not None:
+            return kind
         if not self.frequency_dependent:
-            if "unit" not in self._cache:
-                K1, C1 = self.se.matrices(1.0, 1.0)
-                self._cache["unit"] = (self.modal.project(K1), self.modal.project(C1))
-            K1, C1 = self._cache["unit"]
-            shape = (*om.shape, *K1.shape)
-            return np.broadcast_to(lam * lam * K1, shape), np.broadcast_to(lam * C1, shape)
-        if "single_K" not in self._cache:
-            self._cache["single_K"] = getattr(self.se, "single_K", None)
-        r = self._cache["single_K"]
-        if r is not None:
-            # one reduced frequency for the whole girder: 18 precomputed modal matrices per derivative
-            if "basis" not in self._cache:
-                self._cache["basis"] = _modal_basis(self.modal, self.se)
-            Kb, Cb = self._cache["basis"]  # (18, nm * nm), paper-convention signs folded in
-            dv = stacked_derivatives(self.se.derivatives, r * om / lam)  # (..., 18), Scanlan's convention
+            K1, C1 = self.se.matrices(1.0, 1.0)
+            kind = ("unit", self.modal.project(K1), self.modal.project(C1))
+        else:
+            r = getattr(self.se, "single_K", None)
+            if r is not None:
+                # one reduced frequency for the whole girder: 18 precomputed modal matrices per derivative
+                kind = ("basis", r, *_modal_basis(self.modal, self.se), self.se.derivatives)
+            else:
+                kind = ("project",)
+        self._cache["kind"] = kind
+        return kind
+
+    def modal_matrices(self, lam, omega):
+        """(K~_ae, C~_ae) (..., nm, nm) at scale lam and frequency omega [rad/s] (scalar or (m,)); ``lam``
+        a scalar, or for the frequency-independent and one-reduced-frequency models also an array that
+        broadcasts with ``omega`` (one problem per entry)."""
+        om = np.asarray(omega, dtype=float)
+        kind = self._kind()
+        if kind[0] == "unit":
+            K1, C1 = kind[1], kind[2]
+            la = np.asarray(lam, dtype=float)
+            shape = (*np.broadcast_shapes(om.shape, la.shape), *K1.shape)
+            la = la[..., None, None]
+            return np.broadcast_to(la * la * K1, shape), np.broadcast_to(la * C1, shape)
+        if kind[0] == "basis":
+            r, Kb, Cb, derivs = kind[1:]  # Kb, Cb (18, nm * nm), paper-convention signs folded in
+            dv = stacked_derivatives(derivs, r * om / lam)  # (..., 18), Scanlan's convention
             nm = self.modal.n_modes
+            lead = dv.shape[:-1]
             w = om[..., None, None]
-            return (w * w * (dv @ Kb).reshape(*om.shape, nm, nm), w * (dv @ Cb).reshape(*om.shape, nm, nm))
+            return w * w * (dv @ Kb).reshape(*lead, nm, nm), w * (dv @ Cb).reshape(*lead, nm, nm)
         K, C = self.se.matrices(lam, om)
         return self.modal.project(K), self.modal.project(C)
 
     def real_matrices(self, lam: float, omega):
         K, C = self.modal_matrices(lam, omega)
-        return np.zeros(K.shape[-2:]), -C, -K
+        z = self._cache.get("zero")
+        if z is None:
+            z = self._cache["zero"] = np.zeros(K.shape[-2:])
+            z.setflags(write=False)
+        return z, -C, -K
+
+    def stiffness_at_speeds(self, lams, omega: float) -> np.ndarray:
+        """``K_a = -K~_ae`` (n, nm, nm) at the scales ``lams`` (n,) and one frequency [rad/s] (the static
+        divergence scan), one call where the model allows it."""
+        lams = np.asarray(lams, dtype=float)
+        if self._kind()[0] == "project":
+            return np.stack([self.real_matrices(float(la), omega)[2] for la in lams])
+        return -self.modal_matrices(lams, np.full(lams.shape, float(omega)))[0]
 
     def complex_matrix(self, lam: float, omega):
         K, C = self.modal_matrices(lam, omega)

@@ -299,7 +299,7 @@ class TabulatedDerivatives(Derivatives):
                              f"got {self.interpolation!r}")
         object.__setattr__(self, "V_r", Vr)
         object.__setattr__(self, "values", vals)
-        names = tuple(vals)
+        names = tuple(n for n in NAMES if n in vals)  # the order of NAMES (all 18: no scatter in stacked)
         p = np.array([force_power(n) for n in names], float)
         object.__setattr__(self, "_names", names)
         object.__setattr__(self, "_power", p)
@@ -307,7 +307,12 @@ class TabulatedDerivatives(Derivatives):
         object.__setattr__(self, "_ends", np.array([vals[n][-1] for n in names]))
         if names and self.interpolation == "pchip":
             Y = np.stack([vals[n] for n in names], axis=-1) * (2.0 * np.pi / Vr[:, None]) ** p
-            object.__setattr__(self, "_pchip", PchipInterpolator(Vr, Y, axis=0, extrapolate=False))
+            # the PCHIP's local power-basis coefficients (4, n - 1, n_names), evaluated in :meth:`stacked`
+            # exactly as scipy's PPoly does (the same sum, bit for bit) without its per-call overhead
+            pc = PchipInterpolator(Vr, Y, axis=0, extrapolate=False)
+            object.__setattr__(self, "_pchip", pc)
+            object.__setattr__(self, "_coef", np.ascontiguousarray(pc.c))
+        object.__setattr__(self, "_all18", names == NAMES)
 
     @property
     def K_range(self) -> tuple[float, float]:
@@ -320,29 +325,44 @@ class TabulatedDerivatives(Derivatives):
 
     def stacked(self, K: ArrayLike) -> np.ndarray:
         """All 18 derivatives at K as one ``(..., 18)`` array (order :data:`NAMES`; missing ones zero)."""
-        Ka = _check_K(K, "TabulatedDerivatives")
+        Ka = np.asarray(K, dtype=float)
+        if not ((Ka > 0) & (Ka < np.inf)).all():
+            _check_K(Ka, "TabulatedDerivatives")  # raises, naming the value
         Vr = 2.0 * np.pi / Ka
-        lo, hi = self.V_r[0], self.V_r[-1]
-        outside = (Vr < lo * (1 - 1e-12)) | (Vr > hi * (1 + 1e-12))
-        if self.outside == "raise" and np.any(outside):
-            v = Vr[outside].flat[0]
-            raise ValueError(
-                f"TabulatedDerivatives ({self.source or self.name}): reduced velocity V_r={v:.4g} "
-                f"(K={2 * np.pi / v:.4g}) is outside the table range [{lo:.4g}, {hi:.4g}]; "
-                "choose outside='hold' or 'quasi-steady' to extrapolate explicitly"
-            )
-        out = np.zeros((*Ka.shape, len(NAMES)))
+        xv = self.V_r
+        lo, hi = xv[0], xv[-1]
+        if self.outside == "raise":
+            outside = (Vr < lo * (1 - 1e-12)) | (Vr > hi * (1 + 1e-12))
+            if outside.any():
+                v = Vr[outside].flat[0]
+                raise ValueError(
+                    f"TabulatedDerivatives ({self.source or self.name}): reduced velocity V_r={v:.4g} "
+                    f"(K={2 * np.pi / v:.4g}) is outside the table range [{lo:.4g}, {hi:.4g}]; "
+                    "choose outside='hold' or 'quasi-steady' to extrapolate explicitly"
+                )
         if not self._names:
-            return out
-        Vc = np.clip(Vr, lo, hi)
+            return np.zeros((*Ka.shape, len(NAMES)))
+        Vc = np.minimum(np.maximum(Vr, lo), hi)
         if self.interpolation == "pchip":
-            X = self._pchip(Vc) / (2.0 * np.pi / Vc[..., None]) ** self._power  # (..., n_names)
+            # scipy's PPoly sum c3 + c2 s + c1 s^2 + c0 s^3 on the interval x_i <= V < x_(i+1) (the last one
+            # closed), one gather for all points and names
+            i = np.minimum(np.searchsorted(xv, Vc, side="right") - 1, xv.size - 2)
+            c = self._coef[:, i]  # (4, ..., n_names)
+            s = (Vc - xv[i])[..., None]
+            s2 = s * s
+            Y = c[3] + c[2] * s + c[1] * s2 + c[0] * (s2 * s)
+            X = Y / (2.0 * np.pi / Vc[..., None]) ** self._power  # (..., n_names)
         else:
             X = np.stack([np.interp(Vc, self.V_r, self.values[n]) for n in self._names], axis=-1)
         if self.outside == "quasi-steady":
             # K X1 (or K^2 X3) constant beyond the last point: X(K) = X_end (V_r / V_r,end)^p
-            beyond = (Vr > hi)[..., None]
-            X = np.where(beyond, self._ends * (np.maximum(Vr, hi)[..., None] / hi) ** self._power, X)
+            beyond = Vr > hi
+            if beyond.any():
+                X = np.where(beyond[..., None],
+                             self._ends * (np.maximum(Vr, hi)[..., None] / hi) ** self._power, X)
+        if self._all18:
+            return X
+        out = np.zeros((*Ka.shape, len(NAMES)))
         out[..., self._cols] = X
         return out
 

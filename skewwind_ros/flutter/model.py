@@ -138,8 +138,8 @@ class SectionModel:
         else:
             Ma = Ca = Ka = np.zeros((self.n, self.n))
         shape = (*om.shape, self.n, self.n)
-        return (np.broadcast_to(self.M - Ma, shape), np.broadcast_to(self.C - Ca, shape),
-                np.broadcast_to(self.K - Ka, shape))
+        return tuple(a if a.shape == shape else np.broadcast_to(a, shape)
+                     for a in (self.M - Ma, self.C - Ca, self.K - Ka))
 
     def eig(self, U: float, omega):
         """Eigenvalues s (..., 2n) and unit displacement eigenvectors (..., n, 2n) of the p-k problem at
@@ -191,6 +191,7 @@ def qep_newton(M, C, K, s0, x0, tol: float = 1e-12, max_steps: int = 8):
     s = np.array(s0, dtype=complex)
     v = np.array(x0, dtype=complex)
     v = v / np.linalg.norm(v, axis=-1, keepdims=True)
+    vc = np.conj(v)
     x = v.copy()
     ok = np.zeros(s.shape, bool)
     for _ in range(max_steps):
@@ -201,7 +202,7 @@ def qep_newton(M, C, K, s0, x0, tol: float = 1e-12, max_steps: int = 8):
             y = np.linalg.solve(T, Tp)[..., 0]
         except np.linalg.LinAlgError:  # exactly singular: s is an eigenvalue already
             break
-        vy = np.einsum("mi,mi->m", np.conj(v), y)
+        vy = np.einsum("mi,mi->m", vc, y)
         good = np.isfinite(vy) & (np.abs(vy) > 0)
         ds = np.where(good, 1.0 / np.where(good, vy, 1.0), 0.0)
         s = s - ds

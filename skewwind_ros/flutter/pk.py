@@ -15,7 +15,7 @@ from __future__ import annotations
 import numpy as np
 from scipy import optimize
 
-from skewwind_ros.flutter.model import SectionModel, mac, qep_newton
+from skewwind_ros.flutter.model import SectionModel, qep_newton
 from skewwind_ros.flutter.result import FlutterResult, classify_mode
 
 __all__ = ["solve_pk"]
@@ -217,13 +217,13 @@ def _still_air_states(model, idx: list[int], w0: np.ndarray, V0: np.ndarray) -> 
     """Start of each tracked mode (s, x): the zero-wind (damped) structural eigenpair closest to its undamped
     mode."""
     s_st, X_st = model.eig(0.0, 1.0)
-    states = []
-    for j in idx:
-        m = mac(V0[:, j][:, None].astype(complex), X_st)
-        cost = (1 - m) + np.abs(np.abs(s_st.imag) - w0[j]) / max(w0[j], 1e-12) + (s_st.imag < 0) * 10
-        i = int(np.argmin(cost))
-        states.append((s_st[i], X_st[:, i]))
-    return states
+    V = V0[:, idx].astype(complex)  # (n, k)
+    m = np.abs(np.conj(V).T @ X_st) ** 2 / (np.sum(np.abs(V) ** 2, axis=0)[:, None]
+                                            * np.sum(np.abs(X_st) ** 2, axis=0)[None, :])  # MAC (k, 2n)
+    w = w0[idx][:, None]
+    cost = (1 - m) + np.abs(np.abs(s_st.imag)[None, :] - w) / np.maximum(w, 1e-12) + (s_st.imag < 0) * 10
+    best = np.argmin(cost, axis=1)
+    return [(s_st[i], X_st[:, i]) for i in best]
 
 
 def _first_crossing(g: np.ndarray, freq: np.ndarray) -> tuple[int, int] | None:
@@ -258,8 +258,17 @@ def _refine_crossing(model, res: FlutterResult, U_pair, left, right, mode: int, 
         s0 = sL + t * (sR - sL)
         return s0 if abs(s0 - sL) < 0.5 * abs(sL) else sL
 
+    seen: dict = {}
+
+    def point(U):
+        # the p-k points are kept: Brent's root is a point it evaluated, whose eigenpair is then taken as it
+        # is (the same computation, not repeated)
+        if U not in seen:
+            seen[U] = _pk_point(model, U, start(U), xL, tol, max_iter, w_ref)
+        return seen[U]
+
     def zeta_at(U):
-        s, x, ok, it, ch, _ = _pk_point(model, U, start(U), xL, tol, max_iter, w_ref)
+        s, x, ok, it, ch, _ = point(U)
         if not ok:
             diags.append(f"p-k not converged while refining: U={U:.6g} m/s, {it} iterations, change {ch:.2e}")
         return _zeta(s) - zeta_flutter + _ZETA_TOL
@@ -270,7 +279,7 @@ def _refine_crossing(model, res: FlutterResult, U_pair, left, right, mode: int, 
         diags.append(f"refinement of the crossing between U={UL:.4g} and {UR:.4g} failed: {exc}")
         res.status = "not converged"
         return res
-    s, x, ok, _, _, _ = _pk_point(model, U_cr, start(U_cr), xL, tol, max_iter, w_ref)
+    s, x, ok, _, _, _ = point(U_cr)
     res.U_cr, res.f_cr = float(U_cr), float(abs(s.imag) / (2 * np.pi))
     res.K_cr = float(model.B * abs(s.imag) / U_cr)
     res.mode = x / x[np.argmax(np.abs(x))]
@@ -418,12 +427,20 @@ def _divergence_speed(model: SectionModel, Us: np.ndarray) -> float:
     om = 1e-6 * max(w0.min(), 1e-6)
     Kinv = np.linalg.inv(model.K)
 
+    def measure(lam):
+        return np.sign(np.prod(lam, axis=-1).real) * np.min(np.abs(lam), axis=-1)
+
     def dmin(U):
         _, _, Ka = model.aero.real_matrices(U, om)
-        lam = np.linalg.eigvals(Kinv @ (model.K - Ka))
-        return float(np.sign(np.prod(lam).real) * np.min(np.abs(lam)))
+        return float(measure(np.linalg.eigvals(Kinv @ (model.K - Ka))))
 
-    vals = np.array([dmin(U) for U in Us])
+    # the scan in one batched call where the aerodynamic model gives K_a at many speeds at once (the root
+    # is refined with dmin alone, so only the bracket comes from here)
+    many = getattr(model.aero, "stiffness_at_speeds", None)
+    if many is not None:
+        vals = measure(np.linalg.eigvals(Kinv @ (model.K - many(Us, om))))
+    else:
+        vals = np.array([dmin(U) for U in Us])
     bad = np.flatnonzero(vals <= 0)
     if bad.size == 0:
         return float("nan")
