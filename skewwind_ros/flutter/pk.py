@@ -47,64 +47,88 @@ def _pk_batch(
     """
     nmode = s_prev.size
     omega_ref = np.maximum(np.asarray(omega_ref, float), 1e-12)
-    floor = 1e-6 * omega_ref
-    omega = np.maximum(np.abs(s_prev.imag), floor)
-    scale = np.maximum(np.abs(s_prev), 1e-3 * omega_ref)
     freq_dep = getattr(model.aero, "frequency_dependent", True)
-    s_sel = np.array(s_prev, complex)
-    x_sel = np.array(x_prev, complex)
-    c_sel = np.full(nmode, np.inf)
-    change = np.full(nmode, np.inf)
-    its = np.zeros(nmode, int)
-    done = np.zeros(nmode, bool)
+    newton = _NEWTON and freq_dep and hasattr(model, "qep")
+    # results of every mode, written when a mode converges (or at the iteration limit)
+    s_out = np.array(s_prev, complex)
+    x_out = np.array(x_prev, complex)
+    c_out = np.full(nmode, np.inf)
+    ch_out = np.full(nmode, np.inf)
+    it_out = np.zeros(nmode, int)
+    ok_out = np.zeros(nmode, bool)
+    # the state of the modes still iterating, compressed whenever some converge (rows: modes)
+    a = np.arange(nmode)
+    low = 1e-3 * omega_ref
+    floor = 1e-6 * omega_ref
+    om = np.maximum(np.abs(s_prev.imag), floor)
+    match = _Match(np.array(s_prev, complex), x_out.T, np.maximum(np.abs(s_prev), low), omega_ref)
+    s = s_out.copy()
+    x = np.array(x_out.T)  # (m, n)
+    c = np.full(nmode, np.inf)
     om_old = np.full(nmode, np.nan)
     f_old = np.full(nmode, np.nan)
     n_real = np.zeros(nmode, int)
-    newton = _NEWTON and freq_dep and hasattr(model, "qep")
+    ch = np.full(nmode, np.inf)
+    tol_n = max(1e-3 * tol, 1e-13)
+    it = 0
     for it in range(1, max_iter + 1):
-        act = np.flatnonzero(~done)
-        full = act
+        redo = None
         if newton:
             # one eigenpair per mode by inverse iteration from the current estimate; the modes where it is
             # not a clear continuation of the previous eigenpair (poor match, non-oscillatory, not converged)
             # take the full eigen-solution below
-            sn, xn, okn = qep_newton(*model.qep(U, omega[act]), s_sel[act], x_sel[:, act].T,
-                                     tol=max(1e-3 * tol, 1e-13))
-            cn = _match_cost(sn[:, None], xn[:, :, None], s_prev[act], x_prev[:, act].T, scale[act],
-                             omega_ref[act])[:, 0]
-            keep = okn & (cn < _NEWTON_COST) & (np.abs(sn.imag) >= 1e-3 * omega_ref[act])
-            s_sel[act[keep]], x_sel[:, act[keep]], c_sel[act[keep]] = sn[keep], xn[keep].T, cn[keep]
-            full = act[~keep]
-        if full.size:
-            s, X = model.eig(U, omega[full])  # (a, 2n), (a, n, 2n)
-            cost = _match_cost(s, X, s_prev[full], x_prev[:, full].T, scale[full], omega_ref[full])
+            sn, xn, okn = qep_newton(*model.qep(U, om), s, x, tol=tol_n)
+            cn = match.cost1(sn, xn)
+            keep = okn & (cn < _NEWTON_COST) & (np.abs(sn.imag) >= low)
+            if keep.all():
+                s, x, c = sn, xn, cn
+            else:
+                s[keep], x[keep], c[keep] = sn[keep], xn[keep], cn[keep]
+                redo = np.flatnonzero(~keep)
+        else:
+            redo = np.arange(a.size)
+        if redo is not None and redo.size:
+            sf, X = model.eig(U, om[redo])  # (r, 2n), (r, n, 2n)
+            cost = match.cost(sf, X, redo)
             i = np.argmin(cost, axis=1)
-            ar = np.arange(full.size)
-            s_sel[full], x_sel[:, full], c_sel[full] = s[ar, i], X[ar, :, i].T, cost[ar, i]
-        g = np.maximum(np.abs(s_sel[act].imag), floor[act])
-        f = g - omega[act]
-        change[act] = np.abs(f) / np.maximum(omega[act], 1e-3 * omega_ref[act])
-        its[act] = it
+            ar = np.arange(redo.size)
+            s[redo], x[redo], c[redo] = sf[ar, i], X[ar, :, i], cost[ar, i]
+        si = np.abs(s.imag)
+        g = np.maximum(si, floor)
+        f = g - om
+        ch = np.abs(f) / np.maximum(om, low)
         # a non-oscillatory root (overdamped or divergent branch) has no p-k frequency: accept it once it has
         # stayed real for three iterations
-        real = np.abs(s_sel[act].imag) < 1e-3 * omega_ref[act]
-        n_real[act] = np.where(real, n_real[act] + 1, 0)
-        conv = (change[act] < tol) | (not freq_dep) | (n_real[act] >= 3)
-        done[act[conv]] = True
-        if done.all():
-            break
-        new = g.copy()
-        fo, oo, om = f_old[act], om_old[act], omega[act]
-        with np.errstate(divide="ignore", invalid="ignore"):
-            sec = om - f * (om - oo) / (f - fo)
-        good = np.isfinite(sec) & (sec > 0.5 * np.minimum(om, g)) & (sec < 2.0 * np.maximum(om, g))
-        new[good] = sec[good]
-        if it > 15:
-            # slow or cycling iterations (strongly coupled branches near a coalescence): relaxed steps
-            new = om + (0.5 if it % 2 else 0.3) * f
-        om_old[act], f_old[act] = om, f
-        omega[act] = np.maximum(new, floor[act])
-    return s_sel, x_sel, done, its, change, c_sel
+        n_real = np.where(si < low, n_real + 1, 0)
+        conv = (ch < tol) | (not freq_dep) | (n_real >= 3)
+        if conv.any():
+            d = a[conv]
+            s_out[d], x_out[:, d], c_out[d], ch_out[d], it_out[d], ok_out[d] = (
+                s[conv], x[conv].T, c[conv], ch[conv], it, True)
+            if conv.all():
+                return s_out, x_out, ok_out, it_out, ch_out, c_out
+            st = ~conv
+            a, s, x, c, om, f, g, ch = a[st], s[st], x[st], c[st], om[st], f[st], g[st], ch[st]
+            n_real, om_old, f_old, low, floor = n_real[st], om_old[st], f_old[st], low[st], floor[st]
+            match = match.take(st)
+        om_old, f_old, om = om, f, np.maximum(_next_omega(it, om, g, f, om_old, f_old), floor)
+    # the iteration limit: the modes still iterating keep their last eigenpair, not converged
+    s_out[a], x_out[:, a], c_out[a], ch_out[a], it_out[a] = s, x.T, c, ch, it
+    return s_out, x_out, ok_out, it_out, ch_out, c_out
+
+
+def _next_omega(it: int, om, g, f, om_old, f_old):
+    """The p-k frequency update: the secant step on ``f(omega) = Im s(omega) - omega`` from the last two
+    iterates where it is finite and stays within a factor 2 of the iterate, else the fixed-point value ``g``;
+    relaxed steps after 15 iterations (slow or cycling iterations of strongly coupled branches)."""
+    new = g.copy()
+    with np.errstate(divide="ignore", invalid="ignore"):
+        sec = om - f * (om - om_old) / (f - f_old)
+    good = np.isfinite(sec) & (sec > 0.5 * np.minimum(om, g)) & (sec < 2.0 * np.maximum(om, g))
+    new[good] = sec[good]
+    if it > 15:
+        new = om + (0.5 if it % 2 else 0.3) * f
+    return new
 
 
 #: Match cost below which an inverse-iteration eigenpair is accepted without the full eigen-solution.
@@ -114,13 +138,33 @@ _NEWTON_COST = 0.1
 _NEWTON = True
 
 
-def _match_cost(s, X, s_prev, x_prev, scale, omega_ref):
-    """Cost of candidate eigenpairs (s (a, k), X (a, n, k)) as continuations of (s_prev (a,), x_prev (a, n)):
-    ``1 - MAC + min(|s - s_prev| / scale, 5)``, plus 10 for a root in the lower half plane."""
-    m = np.abs(np.einsum("ai,aik->ak", np.conj(x_prev), X)) ** 2 / np.maximum(
-        np.einsum("ai,ai->a", np.conj(x_prev), x_prev).real[:, None], 1e-300)
-    dist = np.abs(s - s_prev[:, None]) / scale[:, None]
-    return (1.0 - m) + np.minimum(dist, 5.0) + np.where(s.imag < -1e-9 * omega_ref[:, None], 10.0, 0.0)
+class _Match:
+    """Cost of candidate eigenpairs as continuations of the previous ones ``(s_prev (m,), x_prev (m, n))``:
+    ``1 - MAC + min(|s - s_prev| / scale, 5)``, plus 10 for a root in the lower half plane; the parts that
+    do not change between iterations computed once."""
+
+    def __init__(self, s_prev, x_prev, scale, omega_ref):
+        self.sp, self.cx, self.scale = s_prev, np.conj(x_prev), scale
+        self.den = np.maximum(np.einsum("ai,ai->a", self.cx, x_prev).real, 1e-300)
+        self.low = -1e-9 * omega_ref
+
+    def take(self, rows) -> _Match:
+        m = object.__new__(_Match)
+        m.sp, m.cx, m.scale, m.den, m.low = (self.sp[rows], self.cx[rows], self.scale[rows], self.den[rows],
+                                             self.low[rows])
+        return m
+
+    def cost(self, s, X, rows):
+        """Candidates ``s (r, k)``, ``X (r, n, k)`` for the modes ``rows`` -> (r, k)."""
+        mac = np.abs(np.einsum("ai,aik->ak", self.cx[rows], X)) ** 2 / self.den[rows, None]
+        dist = np.abs(s - self.sp[rows, None]) / self.scale[rows, None]
+        return (1.0 - mac) + np.minimum(dist, 5.0) + np.where(s.imag < self.low[rows, None], 10.0, 0.0)
+
+    def cost1(self, s, x):
+        """One candidate per mode, ``s (m,)``, ``x (m, n)`` -> (m,)."""
+        mac = np.abs(np.einsum("ai,ai->a", self.cx, x)) ** 2 / self.den
+        dist = np.abs(s - self.sp) / self.scale
+        return (1.0 - mac) + np.minimum(dist, 5.0) + np.where(s.imag < self.low, 10.0, 0.0)
 
 
 #: Relative frequency tolerance of the p-k points on the damping curves (the critical point itself is refined
