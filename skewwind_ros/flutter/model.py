@@ -182,7 +182,12 @@ def qep_newton(M, C, K, s0, x0, tol: float = 1e-12, max_steps: int = 8):
     Parameters
     ----------
     M, C, K : (m, n, n) real or complex.  s0 : (m,) complex.  x0 : (m, n) complex, non-zero.
-    tol : relative change of s that ends the iteration.  max_steps : iteration limit.
+    tol : relative error of s that ends the iteration.  max_steps : iteration limit.
+
+    Each pair stops on its own once converged: when its last step was below ``tol`` (relative), or when the
+    step sizes show quadratic convergence (the step at most 1/100 of the previous one) and the next step
+    they predict, ``r_k^3 / r_(k-1)^2``, is below ``tol / 100``: the step that would only confirm it is
+    not taken.
 
     Returns
     -------
@@ -191,13 +196,16 @@ def qep_newton(M, C, K, s0, x0, tol: float = 1e-12, max_steps: int = 8):
     s = np.array(s0, dtype=complex)
     v = np.array(x0, dtype=complex)
     v = v / np.linalg.norm(v, axis=-1, keepdims=True)
-    vc = np.conj(v)
     x = v.copy()
     ok = np.zeros(s.shape, bool)
+    # the pairs still iterating (rows a of the batch), compressed when some converge
+    a = np.arange(s.size)
+    sa, xa, vc = s.copy(), x.copy(), np.conj(v)
+    r_prev = np.full(s.shape, np.nan)
     for _ in range(max_steps):
-        ss = s[:, None, None]
+        ss = sa[:, None, None]
         T = ss * ss * M + ss * C + K
-        Tp = (2 * ss * M + C) @ x[..., None]
+        Tp = (2 * ss * M + C) @ xa[..., None]
         try:
             y = np.linalg.solve(T, Tp)[..., 0]
         except np.linalg.LinAlgError:  # exactly singular: s is an eigenvalue already
@@ -205,11 +213,21 @@ def qep_newton(M, C, K, s0, x0, tol: float = 1e-12, max_steps: int = 8):
         vy = np.einsum("mi,mi->m", vc, y)
         good = np.isfinite(vy) & (np.abs(vy) > 0)
         ds = np.where(good, 1.0 / np.where(good, vy, 1.0), 0.0)
-        s = s - ds
-        x = np.where(good[:, None], y / np.where(good, vy, 1.0)[:, None], x)
-        ok = good & (np.abs(ds) <= tol * np.maximum(np.abs(s), 1e-300))
-        if ok.all():
-            break
+        sa = sa - ds
+        xa = np.where(good[:, None], y / np.where(good, vy, 1.0)[:, None], xa)
+        r = np.abs(ds) / np.maximum(np.abs(sa), 1e-300)
+        conv = good & ((r <= tol) | ((r <= 1e-2 * r_prev) & (r**3 <= 1e-2 * tol * r_prev**2)))
+        if conv.any():
+            done = a[conv]
+            s[done], x[done], ok[done] = sa[conv], xa[conv], True
+            st = ~conv
+            if not st.any():
+                a, sa, xa = a[st], sa[st], xa[st]
+                break
+            a, sa, xa, vc, r = a[st], sa[st], xa[st], vc[st], r[st]
+            M, C, K = M[st], C[st], K[st]
+        r_prev = r
+    s[a], x[a] = sa, xa
     x = x / np.linalg.norm(x, axis=-1, keepdims=True)
     return s, x, ok
 

@@ -22,17 +22,19 @@ __all__ = ["solve_pk"]
 
 
 def _pk_point(
-    model, U: float, s_prev: complex, x_prev: np.ndarray, tol: float, max_iter: int, omega_ref: float
+    model, U: float, s_prev: complex, x_prev: np.ndarray, tol: float, max_iter: int, omega_ref: float,
+    slope: float = np.nan,
 ):
     """Converge one tracked mode at speed U (see :func:`_pk_batch`); returns scalars for that mode."""
-    s, x, ok, it, ch, cost = _pk_batch(
-        model, U, np.array([s_prev]), x_prev[:, None], tol, max_iter, np.array([omega_ref])
+    s, x, ok, it, ch, cost, sl = _pk_batch(
+        model, U, np.array([s_prev]), x_prev[:, None], tol, max_iter, np.array([omega_ref]), np.array([slope])
     )
-    return s[0], x[:, 0], bool(ok[0]), int(it[0]), float(ch[0]), float(cost[0])
+    return s[0], x[:, 0], bool(ok[0]), int(it[0]), float(ch[0]), float(cost[0]), float(sl[0])
 
 
 def _pk_batch(
-    model, U: float, s_prev: np.ndarray, x_prev: np.ndarray, tol: float, max_iter: int, omega_ref: np.ndarray
+    model, U: float, s_prev: np.ndarray, x_prev: np.ndarray, tol: float, max_iter: int, omega_ref: np.ndarray,
+    slope: np.ndarray | None = None,
 ):
     """Converge several tracked modes at speed U together (one batched eigen-solution per iteration).
 
@@ -41,9 +43,11 @@ def _pk_batch(
     eigenvector best matches (MAC): continuity of both, so a mode does not jump onto a neighbouring branch.
     The frequency update is a secant step on ``f(omega) = Im s(omega) - omega`` (falling back to the plain
     fixed-point step). A mode whose frequency collapses to zero (static-divergence branch, overdamped pair)
-    converges to a non-oscillatory root evaluated at ``omega -> 0``.
+    converges to a non-oscillatory root evaluated at ``omega -> 0``. ``slope`` (m,): ``df/domega`` of each
+    mode from a nearby speed (NaN: unknown), for a secant-like first step instead of the fixed-point one.
 
-    Returns (s (m,), x (n, m), converged (m,), iterations (m,), last relative change (m,), match cost (m,)).
+    Returns (s (m,), x (n, m), converged (m,), iterations (m,), last relative change (m,), match cost (m,),
+    slope (m,): the last secant slope ``df/domega``, or the one given).
     """
     nmode = s_prev.size
     omega_ref = np.maximum(np.asarray(omega_ref, float), 1e-12)
@@ -69,6 +73,8 @@ def _pk_batch(
     f_old = np.full(nmode, np.nan)
     n_real = np.zeros(nmode, int)
     ch = np.full(nmode, np.inf)
+    sl = np.full(nmode, np.nan) if slope is None else np.array(slope, float)
+    sl_out = sl.copy()
     tol_n = max(1e-3 * tol, 1e-13)
     it = 0
     for it in range(1, max_iter + 1):
@@ -97,33 +103,39 @@ def _pk_batch(
         g = np.maximum(si, floor)
         f = g - om
         ch = np.abs(f) / np.maximum(om, low)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            sec = (f - f_old) / (om - om_old)
+        sl = np.where(np.isfinite(sec), sec, sl)
         # a non-oscillatory root (overdamped or divergent branch) has no p-k frequency: accept it once it has
         # stayed real for three iterations
         n_real = np.where(si < low, n_real + 1, 0)
         conv = (ch < tol) | (not freq_dep) | (n_real >= 3)
         if conv.any():
             d = a[conv]
-            s_out[d], x_out[:, d], c_out[d], ch_out[d], it_out[d], ok_out[d] = (
-                s[conv], x[conv].T, c[conv], ch[conv], it, True)
+            s_out[d], x_out[:, d], c_out[d], ch_out[d], it_out[d], ok_out[d], sl_out[d] = (
+                s[conv], x[conv].T, c[conv], ch[conv], it, True, sl[conv])
             if conv.all():
-                return s_out, x_out, ok_out, it_out, ch_out, c_out
+                return s_out, x_out, ok_out, it_out, ch_out, c_out, sl_out
             st = ~conv
-            a, s, x, c, om, f, g, ch = a[st], s[st], x[st], c[st], om[st], f[st], g[st], ch[st]
+            a, s, x, c, om, f, g, ch, sl = a[st], s[st], x[st], c[st], om[st], f[st], g[st], ch[st], sl[st]
             n_real, om_old, f_old, low, floor = n_real[st], om_old[st], f_old[st], low[st], floor[st]
             match = match.take(st)
-        om_old, f_old, om = om, f, np.maximum(_next_omega(it, om, g, f, om_old, f_old), floor)
+        om_old, f_old, om = om, f, np.maximum(_next_omega(it, om, g, f, om_old, f_old, sl), floor)
     # the iteration limit: the modes still iterating keep their last eigenpair, not converged
-    s_out[a], x_out[:, a], c_out[a], ch_out[a], it_out[a] = s, x.T, c, ch, it
-    return s_out, x_out, ok_out, it_out, ch_out, c_out
+    s_out[a], x_out[:, a], c_out[a], ch_out[a], it_out[a], sl_out[a] = s, x.T, c, ch, it, sl
+    return s_out, x_out, ok_out, it_out, ch_out, c_out, sl_out
 
 
-def _next_omega(it: int, om, g, f, om_old, f_old):
+def _next_omega(it: int, om, g, f, om_old, f_old, slope):
     """The p-k frequency update: the secant step on ``f(omega) = Im s(omega) - omega`` from the last two
-    iterates where it is finite and stays within a factor 2 of the iterate, else the fixed-point value ``g``;
-    relaxed steps after 15 iterations (slow or cycling iterations of strongly coupled branches)."""
+    iterates (at the first iteration: with the slope ``df/domega`` known from a nearby speed, if any) where
+    it is finite and stays within a factor 2 of the iterate, else the fixed-point value ``g``; relaxed steps
+    after 15 iterations (slow or cycling iterations of strongly coupled branches)."""
     new = g.copy()
     with np.errstate(divide="ignore", invalid="ignore"):
         sec = om - f * (om - om_old) / (f - f_old)
+        if it == 1 and _SLOPE:
+            sec = om - f / slope
     good = np.isfinite(sec) & (sec > 0.5 * np.minimum(om, g)) & (sec < 2.0 * np.maximum(om, g))
     new[good] = sec[good]
     if it > 15:
@@ -131,6 +143,10 @@ def _next_omega(it: int, om, g, f, om_old, f_old):
     return new
 
 
+#: Carry each mode's secant slope to the next speed (False: a fixed-point first step, the behaviour before).
+_SLOPE = True
+#: Start each refinement point from the nearest two converged ones (False: from the bracket's ends, before).
+_WARM = True
 #: Match cost below which an inverse-iteration eigenpair is accepted without the full eigen-solution.
 _NEWTON_COST = 0.1
 #: Use inverse iteration (:func:`~skewwind_ros.flutter.model.qep_newton`) for frequency-dependent forces
@@ -254,7 +270,7 @@ def solve_pk(
         return res
     iu, j = first
     return _refine_crossing(model, res, Us[iu - 1:iu + 1], vecs[iu - 1][j], vecs[iu][j], idx[j], w0[idx[j]],
-                            zeta_flutter, tol, max_iter)
+                            zeta_flutter, tol, max_iter, tracker.slope[j] if _SLOPE else np.nan)
 
 
 def _still_air_states(model, idx: list[int], w0: np.ndarray, V0: np.ndarray) -> list:
@@ -285,10 +301,11 @@ def _first_crossing(g: np.ndarray, freq: np.ndarray) -> tuple[int, int] | None:
 
 
 def _refine_crossing(model, res: FlutterResult, U_pair, left, right, mode: int, w_ref: float,
-                     zeta_flutter: float, tol: float, max_iter: int) -> FlutterResult:
+                     zeta_flutter: float, tol: float, max_iter: int, slope: float = np.nan) -> FlutterResult:
     """Refine the crossing of ``mode`` between the speeds ``U_pair`` by Brent's method and fill ``res``.
 
-    ``left``, ``right``: the mode's eigenpairs (s, x) at the two speeds; ``w_ref`` its still-air frequency.
+    ``left``, ``right``: the mode's eigenpairs (s, x) at the two speeds; ``w_ref`` its still-air frequency;
+    ``slope`` its p-k secant slope from the damping curves (NaN: unknown).
     """
     diags = res.diagnostics
     sL, xL = left
@@ -304,15 +321,27 @@ def _refine_crossing(model, res: FlutterResult, U_pair, left, right, mode: int, 
 
     seen: dict = {}
 
+    def warm(U):
+        # Brent's later points lie close to earlier ones: start from the line through the two nearest
+        # converged points (and the nearest one's eigenvector), far closer than the bracket's ends
+        near = sorted((abs(U - Ui), Ui) for Ui, r in seen.items() if r[2])[:2]
+        if len(near) < 2:
+            return start(U), xL, slope
+        (_, Ua), (_, Ub) = near
+        sa, sb = seen[Ua][0], seen[Ub][0]
+        s0 = sa + (U - Ua) / (Ub - Ua) * (sb - sa)
+        return (s0 if abs(s0 - sa) < 0.5 * abs(sa) else sa), seen[Ua][1], seen[Ua][6]
+
     def point(U):
         # the p-k points are kept: Brent's root is a point it evaluated, whose eigenpair is then taken as it
         # is (the same computation, not repeated)
         if U not in seen:
-            seen[U] = _pk_point(model, U, start(U), xL, tol, max_iter, w_ref)
+            s0, x0, sl = warm(U) if _WARM else (start(U), xL, np.nan)
+            seen[U] = _pk_point(model, U, s0, x0, tol, max_iter, w_ref, sl)
         return seen[U]
 
     def zeta_at(U):
-        s, x, ok, it, ch, _ = point(U)
+        s, x, ok, it, ch, _, _ = point(U)
         if not ok:
             diags.append(f"p-k not converged while refining: U={U:.6g} m/s, {it} iterations, change {ch:.2e}")
         return _zeta(s) - zeta_flutter + _ZETA_TOL
@@ -323,7 +352,7 @@ def _refine_crossing(model, res: FlutterResult, U_pair, left, right, mode: int, 
         diags.append(f"refinement of the crossing between U={UL:.4g} and {UR:.4g} failed: {exc}")
         res.status = "not converged"
         return res
-    s, x, ok, _, _, _ = point(U_cr)
+    s, x, ok, _, _, _, _ = point(U_cr)
     res.U_cr, res.f_cr = float(U_cr), float(abs(s.imag) / (2 * np.pi))
     res.K_cr = float(model.B * abs(s.imag) / U_cr)
     res.mode = x / x[np.argmax(np.abs(x))]
@@ -349,6 +378,7 @@ class _ModeTracker:
         self.nm = len(idx)
         self.freq_dep = getattr(model.aero, "frequency_dependent", True)
         self.hist = {"U0": None, "s0": None, "U1": 0.0}
+        self.slope = np.full(self.nm, np.nan)  # each mode's last p-k secant slope df/domega
         self.diags: list[str] = []
 
     def advance(self, states, U_to: float, ok_out: list) -> tuple[list, float]:
@@ -385,8 +415,8 @@ class _ModeTracker:
             t = (U_to - hist["U1"]) / (hist["U1"] - hist["U0"])
             pred = sp + t * (sp - hist["s0"])
             sp = np.where(np.abs(pred - sp) < 0.5 * np.abs(sp), pred, sp)
-        s, x, ok, it, ch, cost = _pk_batch(model, U_to, sp, Xp, max(self.tol, _CURVE_TOL), self.max_iter,
-                                           w0[idx])
+        s, x, ok, it, ch, cost, self.slope = _pk_batch(model, U_to, sp, Xp, max(self.tol, _CURVE_TOL),
+                                                       self.max_iter, w0[idx], self.slope)
         for j in range(nm):
             ok_out.append((bool(ok[j]), int(it[j]), float(ch[j])))
             new.append((s[j], x[:, j]))
