@@ -77,28 +77,10 @@ def _pk_batch(
     sl_out = sl.copy()
     tol_n = max(1e-3 * tol, 1e-13)
     it = 0
+    s_old, x_old = s.copy(), x.copy()
+    ch_old = si_old = np.full(nmode, np.nan)
     for it in range(1, max_iter + 1):
-        redo = None
-        if newton:
-            # one eigenpair per mode by inverse iteration from the current estimate; the modes where it is
-            # not a clear continuation of the previous eigenpair (poor match, non-oscillatory, not converged)
-            # take the full eigen-solution below
-            sn, xn, okn = qep_newton(*model.qep(U, om), s, x, tol=tol_n)
-            cn = match.cost1(sn, xn)
-            keep = okn & (cn < _NEWTON_COST) & (np.abs(sn.imag) >= low)
-            if keep.all():
-                s, x, c = sn, xn, cn
-            else:
-                s[keep], x[keep], c[keep] = sn[keep], xn[keep], cn[keep]
-                redo = np.flatnonzero(~keep)
-        else:
-            redo = np.arange(a.size)
-        if redo is not None and redo.size:
-            sf, X = model.eig(U, om[redo])  # (r, 2n), (r, n, 2n)
-            cost = match.cost(sf, X, redo)
-            i = np.argmin(cost, axis=1)
-            ar = np.arange(redo.size)
-            s[redo], x[redo], c[redo] = sf[ar, i], X[ar, :, i], cost[ar, i]
+        s, x, c = _select(model, U, om, s, x, c, match, low, newton, tol_n)
         si = np.abs(s.imag)
         g = np.maximum(si, floor)
         f = g - om
@@ -110,6 +92,21 @@ def _pk_batch(
         # stayed real for three iterations
         n_real = np.where(si < low, n_real + 1, 0)
         conv = (ch < tol) | (not freq_dep) | (n_real >= 3)
+        new, secant = _next_omega(it, om, g, f, om_old, f_old, sl)
+        if _EXTRAPOLATE and it > 1:
+            # the secant's frequency is second-order accurate: where this change times the last one is below
+            # tol and the correction is below tol relative, the eigenpair extrapolated linearly in omega to
+            # it (its error of second order too) is taken instead of one more iteration
+            with np.errstate(divide="ignore", invalid="ignore"):
+                t = (new - om) / (om - om_old)
+                ds = t * (s - s_old)
+            ext = (~conv & secant & (ch * ch_old < tol) & (np.abs(t) <= 0.5) & (np.abs(ds) <= tol * np.abs(s))
+                   & (si >= low) & (si_old >= low))
+            if ext.any():
+                s = np.where(ext, s + ds, s)
+                xe = x + t[:, None] * (x - x_old)
+                x = np.where(ext[:, None], xe / np.linalg.norm(xe, axis=1, keepdims=True), x)
+                conv = conv | ext
         if conv.any():
             d = a[conv]
             s_out[d], x_out[:, d], c_out[d], ch_out[d], it_out[d], ok_out[d], sl_out[d] = (
@@ -117,20 +114,48 @@ def _pk_batch(
             if conv.all():
                 return s_out, x_out, ok_out, it_out, ch_out, c_out, sl_out
             st = ~conv
-            a, s, x, c, om, f, g, ch, sl = a[st], s[st], x[st], c[st], om[st], f[st], g[st], ch[st], sl[st]
-            n_real, om_old, f_old, low, floor = n_real[st], om_old[st], f_old[st], low[st], floor[st]
+            a, s, x, c, om, f, ch, sl, si = a[st], s[st], x[st], c[st], om[st], f[st], ch[st], sl[st], si[st]
+            n_real, low, floor, new = n_real[st], low[st], floor[st], new[st]
             match = match.take(st)
-        om_old, f_old, om = om, f, np.maximum(_next_omega(it, om, g, f, om_old, f_old, sl), floor)
+        s_old, x_old, ch_old, si_old = s.copy(), x.copy(), ch, si
+        om_old, f_old, om = om, f, np.maximum(new, floor)
     # the iteration limit: the modes still iterating keep their last eigenpair, not converged
     s_out[a], x_out[:, a], c_out[a], ch_out[a], it_out[a], sl_out[a] = s, x.T, c, ch, it, sl
     return s_out, x_out, ok_out, it_out, ch_out, c_out, sl_out
+
+
+def _select(model, U, om, s, x, c, match, low, newton: bool, tol_n: float):
+    """The eigenpair of each mode at (U, om) continuing its current one ``(s, x)``: by inverse iteration
+    from it, and where that is not a clear continuation of the previous eigenpair (poor match,
+    non-oscillatory, not converged) by the full eigen-solution and the best match. Returns (s, x, cost)."""
+    redo = None
+    if newton:
+        sn, xn, okn = qep_newton(*model.qep(U, om), s, x, tol=tol_n)
+        cn = match.cost1(sn, xn)
+        keep = okn & (cn < _NEWTON_COST) & (np.abs(sn.imag) >= low)
+        if keep.all():
+            return sn, xn, cn
+        s, x, c = s.copy(), x.copy(), c.copy()
+        s[keep], x[keep], c[keep] = sn[keep], xn[keep], cn[keep]
+        redo = np.flatnonzero(~keep)
+    else:
+        redo = np.arange(s.size)
+    if redo.size:
+        sf, X = model.eig(U, om[redo])  # (r, 2n), (r, n, 2n)
+        cost = match.cost(sf, X, redo)
+        i = np.argmin(cost, axis=1)
+        ar = np.arange(redo.size)
+        s, x, c = s.copy(), x.copy(), c.copy()
+        s[redo], x[redo], c[redo] = sf[ar, i], X[ar, :, i], cost[ar, i]
+    return s, x, c
 
 
 def _next_omega(it: int, om, g, f, om_old, f_old, slope):
     """The p-k frequency update: the secant step on ``f(omega) = Im s(omega) - omega`` from the last two
     iterates (at the first iteration: with the slope ``df/domega`` known from a nearby speed, if any) where
     it is finite and stays within a factor 2 of the iterate, else the fixed-point value ``g``; relaxed steps
-    after 15 iterations (slow or cycling iterations of strongly coupled branches)."""
+    after 15 iterations (slow or cycling iterations of strongly coupled branches). Returns (the new
+    frequencies, where the secant step was taken)."""
     new = g.copy()
     with np.errstate(divide="ignore", invalid="ignore"):
         sec = om - f * (om - om_old) / (f - f_old)
@@ -139,10 +164,12 @@ def _next_omega(it: int, om, g, f, om_old, f_old, slope):
     good = np.isfinite(sec) & (sec > 0.5 * np.minimum(om, g)) & (sec < 2.0 * np.maximum(om, g))
     new[good] = sec[good]
     if it > 15:
-        new = om + (0.5 if it % 2 else 0.3) * f
-    return new
+        return om + (0.5 if it % 2 else 0.3) * f, np.zeros(om.shape, bool)
+    return new, good
 
 
+#: Accept the secant-extrapolated eigenpair once two successive changes are small enough (False: before).
+_EXTRAPOLATE = True
 #: Carry each mode's secant slope to the next speed (False: a fixed-point first step, the behaviour before).
 _SLOPE = True
 #: Start each refinement point from the nearest two converged ones (False: from the bracket's ends, before).
