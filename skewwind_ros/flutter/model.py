@@ -169,7 +169,7 @@ def quadratic_eig(M: np.ndarray, C: np.ndarray, K: np.ndarray):
     return s, X
 
 
-def qep_newton(M, C, K, s0, x0, tol: float = 1e-12, max_steps: int = 8):
+def qep_newton(M, C, K, s0, x0, tol: float = 1e-12, max_steps: int = 8, rate: np.ndarray | None = None):
     """One eigenpair of ``(s^2 M + s C + K) x = 0`` near each start ``(s0, x0)``, batched (inverse iteration).
 
     Nonlinear inverse iteration (Ruhe 1973): with ``T(s) = s^2 M + s C + K`` and the normalisation
@@ -183,11 +183,15 @@ def qep_newton(M, C, K, s0, x0, tol: float = 1e-12, max_steps: int = 8):
     ----------
     M, C, K : (m, n, n) real or complex.  s0 : (m,) complex.  x0 : (m, n) complex, non-zero.
     tol : relative error of s that ends the iteration.  max_steps : iteration limit.
+    rate : (m,) float, optional, updated in place: each pair's quadratic-convergence constant
+        ``kappa = r_k / r_(k-1)^2`` (r: relative step of s) from an earlier call on a nearby problem (NaN:
+        unknown); this call's observed constant is written back.
 
     Each pair stops on its own once converged: when its last step was below ``tol`` (relative), or when the
     step sizes show quadratic convergence (the step at most 1/100 of the previous one) and the next step
-    they predict, ``r_k^3 / r_(k-1)^2``, is below ``tol / 100``: the step that would only confirm it is
-    not taken.
+    they predict, ``r_k^3 / r_(k-1)^2``, is below ``tol / 100``; after the first step, when ``rate`` is known,
+    ``kappa r <= 1/100`` and ``kappa r^2 <= tol`` (the constant of the same pair, already asymptotic):
+    the step that would only confirm it is not taken.
 
     Returns
     -------
@@ -202,6 +206,8 @@ def qep_newton(M, C, K, s0, x0, tol: float = 1e-12, max_steps: int = 8):
     a = np.arange(s.size)
     sa, xa, vc = s.copy(), x.copy(), np.conj(v)
     r_prev = np.full(s.shape, np.nan)
+    kap = np.full(s.shape, np.nan) if rate is None else np.array(rate, float)
+    first = True
     for _ in range(max_steps):
         ss = sa[:, None, None]
         T = ss * ss * M + ss * C + K
@@ -216,7 +222,16 @@ def qep_newton(M, C, K, s0, x0, tol: float = 1e-12, max_steps: int = 8):
         sa = sa - ds
         xa = np.where(good[:, None], y / np.where(good, vy, 1.0)[:, None], xa)
         r = np.abs(ds) / np.maximum(np.abs(sa), 1e-300)
-        conv = good & ((r <= tol) | ((r <= 1e-2 * r_prev) & (r**3 <= 1e-2 * tol * r_prev**2)))
+        if first:
+            conv = good & ((r <= tol) | ((kap * r <= 1e-2) & (kap * r * r <= tol)))
+            first = False
+        else:
+            conv = good & ((r <= tol) | ((r <= 1e-2 * r_prev) & (r**3 <= 1e-2 * tol * r_prev**2)))
+            # the constant observed, where the step is well above round-off
+            seen = (r >= 1e-12) & (r_prev > 0)
+            kap = np.where(seen, r / np.where(seen, r_prev, 1.0) ** 2, kap)
+        if rate is not None:
+            rate[a] = kap
         if conv.any():
             done = a[conv]
             s[done], x[done], ok[done] = sa[conv], xa[conv], True
@@ -224,7 +239,7 @@ def qep_newton(M, C, K, s0, x0, tol: float = 1e-12, max_steps: int = 8):
             if not st.any():
                 a, sa, xa = a[st], sa[st], xa[st]
                 break
-            a, sa, xa, vc, r = a[st], sa[st], xa[st], vc[st], r[st]
+            a, sa, xa, vc, r, kap = a[st], sa[st], xa[st], vc[st], r[st], kap[st]
             M, C, K = M[st], C[st], K[st]
         r_prev = r
     s[a], x[a] = sa, xa

@@ -78,9 +78,10 @@ def _pk_batch(
     tol_n = max(1e-3 * tol, 1e-13)
     it = 0
     s_old, x_old = s.copy(), x.copy()
+    rate = np.full(nmode, np.nan)
     ch_old = si_old = np.full(nmode, np.nan)
     for it in range(1, max_iter + 1):
-        s, x, c = _select(model, U, om, s, x, c, match, low, newton, tol_n)
+        s, x, c = _select(model, U, om, s, x, c, match, low, newton, tol_n, rate)
         si = np.abs(s.imag)
         g = np.maximum(si, floor)
         f = g - om
@@ -115,7 +116,7 @@ def _pk_batch(
                 return s_out, x_out, ok_out, it_out, ch_out, c_out, sl_out
             st = ~conv
             a, s, x, c, om, f, ch, sl, si = a[st], s[st], x[st], c[st], om[st], f[st], ch[st], sl[st], si[st]
-            n_real, low, floor, new = n_real[st], low[st], floor[st], new[st]
+            n_real, low, floor, new, rate = n_real[st], low[st], floor[st], new[st], rate[st]
             match = match.take(st)
         s_old, x_old, ch_old, si_old = s.copy(), x.copy(), ch, si
         om_old, f_old, om = om, f, np.maximum(new, floor)
@@ -124,13 +125,15 @@ def _pk_batch(
     return s_out, x_out, ok_out, it_out, ch_out, c_out, sl_out
 
 
-def _select(model, U, om, s, x, c, match, low, newton: bool, tol_n: float):
+def _select(model, U, om, s, x, c, match, low, newton: bool, tol_n: float, rate):
     """The eigenpair of each mode at (U, om) continuing its current one ``(s, x)``: by inverse iteration
     from it, and where that is not a clear continuation of the previous eigenpair (poor match,
-    non-oscillatory, not converged) by the full eigen-solution and the best match. Returns (s, x, cost)."""
+    non-oscillatory, not converged) by the full eigen-solution and the best match. ``rate``: the modes'
+    inverse-iteration convergence constants (in/out, :func:`~skewwind_ros.flutter.model.qep_newton`).
+    Returns (s, x, cost)."""
     redo = None
     if newton:
-        sn, xn, okn = qep_newton(*model.qep(U, om), s, x, tol=tol_n)
+        sn, xn, okn = qep_newton(*model.qep(U, om), s, x, tol=tol_n, rate=rate if _RATE else None)
         cn = match.cost1(sn, xn)
         keep = okn & (cn < _NEWTON_COST) & (np.abs(sn.imag) >= low)
         if keep.all():
@@ -170,6 +173,8 @@ def _next_omega(it: int, om, g, f, om_old, f_old, slope):
 
 #: Accept the secant-extrapolated eigenpair once two successive changes are small enough (False: before).
 _EXTRAPOLATE = True
+#: Carry each mode's inverse-iteration convergence constant between p-k iterations (False: before).
+_RATE = True
 #: Carry each mode's secant slope to the next speed (False: a fixed-point first step, the behaviour before).
 _SLOPE = True
 #: Start each refinement point from the nearest two converged ones (False: from the bracket's ends, before).
