@@ -210,17 +210,23 @@ def qep_newton(M, C, K, s0, x0, tol: float = 1e-12, max_steps: int = 8, rate: np
     first = True
     for _ in range(max_steps):
         ss = sa[:, None, None]
-        T = ss * ss * M + ss * C + K
-        Tp = (2 * ss * M + C) @ xa[..., None]
+        sM = ss * M
+        P = sM + C
+        T = P * ss + K  # s^2 M + s C + K
         try:
-            y = np.linalg.solve(T, Tp)[..., 0]
+            y = np.linalg.solve(T, (P + sM) @ xa[..., None])[..., 0]  # T^-1 T'(s) x
         except np.linalg.LinAlgError:  # exactly singular: s is an eigenvalue already
             break
         vy = np.einsum("mi,mi->m", vc, y)
-        good = np.isfinite(vy) & (np.abs(vy) > 0)
-        ds = np.where(good, 1.0 / np.where(good, vy, 1.0), 0.0)
+        good = np.isfinite(vy) & (vy != 0)
+        if good.all():
+            ds = 1.0 / vy
+            xa = y * ds[:, None]
+        else:
+            w = np.where(good, vy, 1.0)
+            ds = np.where(good, 1.0 / w, 0.0)
+            xa = np.where(good[:, None], y / w[:, None], xa)
         sa = sa - ds
-        xa = np.where(good[:, None], y / np.where(good, vy, 1.0)[:, None], xa)
         r = np.abs(ds) / np.maximum(np.abs(sa), 1e-300)
         if first:
             conv = good & ((r <= tol) | ((kap * r <= 1e-2) & (kap * r * r <= tol)))

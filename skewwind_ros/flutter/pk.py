@@ -93,20 +93,15 @@ def _pk_batch(
         # stayed real for three iterations
         n_real = np.where(si < low, n_real + 1, 0)
         conv = (ch < tol) | (not freq_dep) | (n_real >= 3)
+        if conv.all():
+            s_out[a], x_out[:, a], c_out[a], ch_out[a], it_out[a], ok_out[a], sl_out[a] = (
+                s, x.T, c, ch, it, True, sl)
+            return s_out, x_out, ok_out, it_out, ch_out, c_out, sl_out
         new, secant = _next_omega(it, om, g, f, om_old, f_old, sl)
         if _EXTRAPOLATE and it > 1:
-            # the secant's frequency is second-order accurate: where this change times the last one is below
-            # tol and the correction is below tol relative, the eigenpair extrapolated linearly in omega to
-            # it (its error of second order too) is taken instead of one more iteration
-            with np.errstate(divide="ignore", invalid="ignore"):
-                t = (new - om) / (om - om_old)
-                ds = t * (s - s_old)
-            ext = (~conv & secant & (ch * ch_old < tol) & (np.abs(t) <= 0.5) & (np.abs(ds) <= tol * np.abs(s))
-                   & (si >= low) & (si_old >= low))
+            ext = ~conv & secant & (ch * ch_old < tol) & (si >= low) & (si_old >= low)
             if ext.any():
-                s = np.where(ext, s + ds, s)
-                xe = x + t[:, None] * (x - x_old)
-                x = np.where(ext[:, None], xe / np.linalg.norm(xe, axis=1, keepdims=True), x)
+                s, x, ext = _extrapolate(ext, new, om, om_old, s, s_old, x, x_old, tol)
                 conv = conv | ext
         if conv.any():
             d = a[conv]
@@ -123,6 +118,23 @@ def _pk_batch(
     # the iteration limit: the modes still iterating keep their last eigenpair, not converged
     s_out[a], x_out[:, a], c_out[a], ch_out[a], it_out[a], sl_out[a] = s, x.T, c, ch, it, sl
     return s_out, x_out, ok_out, it_out, ch_out, c_out, sl_out
+
+
+def _extrapolate(cand, new, om, om_old, s, s_old, x, x_old, tol: float):
+    """The eigenpairs extrapolated linearly in omega to the secant's frequency ``new`` from the last two
+    iterates (``om_old`` -> ``om``), for the candidates ``cand`` (modes whose last two frequency changes
+    multiply to below tol): the secant's frequency and this eigenpair are second-order accurate, taken
+    instead of one more iteration where the step contracts (|t| <= 1/2) and the correction is below tol
+    relative. Returns (s, x, taken)."""
+    with np.errstate(divide="ignore", invalid="ignore"):
+        t = (new - om) / (om - om_old)
+        ds = t * (s - s_old)
+    ext = cand & (np.abs(t) <= 0.5) & (np.abs(ds) <= tol * np.abs(s))
+    if not ext.any():
+        return s, x, ext
+    xe = x + t[:, None] * (x - x_old)
+    return (np.where(ext, s + ds, s),
+            np.where(ext[:, None], xe / np.linalg.norm(xe, axis=1, keepdims=True), x), ext)
 
 
 def _select(model, U, om, s, x, c, match, low, newton: bool, tol_n: float, rate):
