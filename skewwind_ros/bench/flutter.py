@@ -399,11 +399,14 @@ def _case_iabse(rep: int, a) -> None:
         bridge_mod._BASIS_CACHE.clear()
         return critical_speed_bridge(md, se, U_max=150.0)
 
-    pk_mod._NEWTON = False
+    flags = ("_NEWTON", "_SLOPE", "_WARM", "_EXTRAPOLATE", "_RATE")  # every p-k shortcut of issue 16
+    for f in flags:
+        setattr(pk_mod, f, False)
     try:
         t_old, r_old = _median(previous, rep)
     finally:
-        pk_mod._NEWTON = True
+        for f in flags:
+            setattr(pk_mod, f, True)
     c_old = CPU["last"]
     print(f"    now   critical_speed_bridge : U_cr = {r.U_cr:8.3f} m/s  f_cr = {r.f_cr:.4f} Hz  median "
           f"{1e3 * t_now:7.1f} ms wall, {1e3 * c_now:6.1f} ms CPU   (benchmark U_cr 69.8 m/s; "
