@@ -217,7 +217,7 @@ def qep_newton(M, C, K, s0, x0, tol: float = 1e-12, max_steps: int = 8, rate: np
             y = np.linalg.solve(T, (P + sM) @ xa[..., None])[..., 0]  # T^-1 T'(s) x
         except np.linalg.LinAlgError:  # exactly singular: s is an eigenvalue already
             break
-        vy = np.einsum("mi,mi->m", vc, y)
+        vy = (vc * y).sum(axis=1)
         good = np.isfinite(vy) & (vy != 0)
         if good.all():
             ds = 1.0 / vy

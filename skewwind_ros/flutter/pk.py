@@ -320,7 +320,7 @@ def solve_pk(
 def _still_air_states(model, idx: list[int], w0: np.ndarray, V0: np.ndarray) -> list:
     """Start of each tracked mode (s, x): the zero-wind (damped) structural eigenpair closest to its undamped
     mode."""
-    s_st, X_st = model.eig(0.0, 1.0)
+    s_st, X_st = _still_air_eig(model)
     V = V0[:, idx].astype(complex)  # (n, k)
     m = np.abs(np.conj(V).T @ X_st) ** 2 / (np.sum(np.abs(V) ** 2, axis=0)[:, None]
                                             * np.sum(np.abs(X_st) ** 2, axis=0)[None, :])  # MAC (k, 2n)
@@ -328,6 +328,24 @@ def _still_air_states(model, idx: list[int], w0: np.ndarray, V0: np.ndarray) -> 
     cost = (1 - m) + np.abs(np.abs(s_st.imag)[None, :] - w) / np.maximum(w, 1e-12) + (s_st.imag < 0) * 10
     best = np.argmin(cost, axis=1)
     return [(s_st[i], X_st[:, i]) for i in best]
+
+
+def _still_air_eig(model):
+    """Eigenvalues (2n,) and unit displacement eigenvectors (n, 2n) at zero wind: in closed form for
+    uncoupled DOFs (diagonal M, C, K with every damping ratio below 1, e.g. modal coordinates:
+    ``s = omega (-zeta +- i sqrt(1 - zeta^2))`` on unit vectors), else the full eigen-solution."""
+    M, C, K = model.M, model.C, model.K
+    m, c, k = np.diagonal(M), np.diagonal(C), np.diagonal(K)
+    if all(np.array_equal(A, np.diag(d)) for A, d in ((M, m), (C, c), (K, k))) and np.all(m > 0) \
+            and np.all(k > 0):
+        w = np.sqrt(k / m)
+        z = c / (2.0 * np.sqrt(k * m))
+        if np.all(z < 1.0):
+            wd = w * np.sqrt(1.0 - z * z)
+            s = np.concatenate([-z * w + 1j * wd, -z * w - 1j * wd])
+            eye = np.eye(m.size, dtype=complex)
+            return s, np.concatenate([eye, eye], axis=1)
+    return model.eig(0.0, 1.0)
 
 
 def _first_crossing(g: np.ndarray, freq: np.ndarray) -> tuple[int, int] | None:

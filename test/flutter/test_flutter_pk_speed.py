@@ -21,12 +21,13 @@ from skewwind_ros.flutter.bridge import (
     DerivativeSE,
     ModalAero,
     ModalData,
+    bridge_section_model,
     critical_speed_bridge,
     quasi_steady_3d,
     select_modes,
 )
 from skewwind_ros.flutter.derivatives import NAMES, force_power, stacked_derivatives
-from skewwind_ros.flutter.model import qep_newton, quadratic_eig
+from skewwind_ros.flutter.model import SectionModel, qep_newton, quadratic_eig
 from skewwind_ros.flutter.sweep import direction_sweep
 
 REL = 1e-8
@@ -169,3 +170,23 @@ def test_qep_newton_rate_carries_the_convergence_constant_and_keeps_the_answer()
     assert ok2.all()
     np.testing.assert_allclose(s1, s_true, rtol=1e-11)
     np.testing.assert_allclose(s2, s_true, rtol=1e-10)
+
+
+def test_still_air_closed_form_is_the_eigen_solution():
+    """Uncoupled DOFs: the closed-form still-air eigenpairs are those of the full eigen-solution (same
+    eigenvalues, eigenvectors equal up to phase); coupled or overdamped DOFs take the full solution."""
+    md, B, T, _ = suspension_bridge_12(n_el=20)
+    model = bridge_section_model(md, DerivativeSE(FlatPlateDerivatives(), B, np.ones(B.size), T, 1.25))
+    s, X = pk_mod._still_air_eig(model)
+    s_ref, X_ref = model.eig(0.0, 1.0)
+    np.testing.assert_allclose(np.sort_complex(s), np.sort_complex(s_ref), rtol=1e-12)
+    for i in range(s.size):
+        j = int(np.argmin(np.abs(s_ref - s[i])))
+        assert abs(np.vdot(X[:, i], X_ref[:, j])) == pytest.approx(1.0, abs=1e-10)
+    for M, C in ((np.diag([1.0, 2.0]), np.array([[0.1, 0.05], [0.05, 0.2]])),  # coupled damping
+                 (np.diag([1.0, 2.0]), np.diag([3.0, 0.1]))):  # first DOF overdamped
+        sec = SectionModel(M, C, np.diag([1.0, 4.0]), model.aero, ("a", "b"))
+        s2, X2 = pk_mod._still_air_eig(sec)
+        s2_ref, X2_ref = sec.eig(0.0, 1.0)
+        np.testing.assert_array_equal(s2, s2_ref)
+        np.testing.assert_array_equal(X2, X2_ref)
