@@ -118,14 +118,39 @@ def global_aero_matrix(bridge, k_el, rule: str = "midpoint") -> sp.csr_matrix:
     return sp.coo_matrix((blocks.ravel(), (rows, cols)), shape=(n, n)).tocsr()
 
 
+def load_projection(modal) -> tuple[np.ndarray, np.ndarray]:
+    """The element-load -> modal-force projection as ``(Phi, L)``: ``Q = Phi^T (L f_el).ravel()``.
+
+    ``Phi (n_el * 6, nm)`` the midpoint mode shapes (``phi_mid`` flattened, contiguous), ``L (n_el, 1)``
+    the element lengths [m]. The one home of the projection: :func:`modal_forces` and the integrator
+    (:class:`~skewwind_ros.structure.integrate.ModalIntegrator`) apply it, and a consumer of the element
+    midpoint motion (``Phi q``, e.g. the twin's structure stage) reads the same matrix. Cached on the model.
+    """
+    key = "load_projection"
+    if key not in modal._cache:
+        br = modal.bridge
+        Phi = np.ascontiguousarray(modal.phi_mid.reshape(br.n_el * 6, modal.n_modes), dtype=float)
+        modal._cache[key] = (Phi, np.asarray(br.L, dtype=float).reshape(-1, 1))
+    return modal._cache[key]
+
+
 def modal_load_matrix(modal) -> np.ndarray:
-    """``G (n_el * 6, nm)`` with ``Q = G^T f_el.ravel()`` (generalised forces from per-unit-length loads)."""
+    """``G (n_el * 6, nm) = L phi_mid`` with ``Q = G^T f_el.ravel()`` (the matrix of :func:`modal_forces`,
+    equal to its projection to round-off: for consumers that need the explicit matrix)."""
     key = "G_load"
     if key not in modal._cache:
         br = modal.bridge
         G = br.L[:, None, None] * modal.phi_mid  # (n_el, 6, nm)
         modal._cache[key] = np.ascontiguousarray(G.reshape(br.n_el * 6, modal.n_modes))
     return modal._cache[key]
+
+
+def project_loads(Phi: np.ndarray, L: np.ndarray, f: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
+    """``Q (..., nm) = Phi^T (L f).ravel()`` for checked element loads ``f (..., n_el, 6)`` and ``(Phi, L)``
+    of :func:`load_projection` (no input checks: for inner loops). ``out`` (..., n_el, 6), optional work
+    array for ``L f`` (no allocation per call)."""
+    Lf = np.multiply(f, L, out=out)
+    return Lf.reshape(*Lf.shape[:-2], -1) @ Phi
 
 
 def modal_forces(modal, f_el) -> np.ndarray:
@@ -137,11 +162,10 @@ def modal_forces(modal, f_el) -> np.ndarray:
 
     Returns
     -------
-    Q : ``(..., nm)`` [N m per unit q], ``Q = sum_e L_e phi_mid,e^T f_e``.
+    Q : ``(..., nm)`` [N m per unit q], ``Q = sum_e L_e phi_mid,e^T f_e`` (:func:`project_loads`).
     """
     f = _check_el("f_el", f_el, modal.bridge.n_el, (6,))
-    G = modal_load_matrix(modal)
-    return f.reshape(*f.shape[:-2], -1) @ G
+    return project_loads(*load_projection(modal), f)
 
 
 def nodal_loads(bridge, f_el) -> np.ndarray:

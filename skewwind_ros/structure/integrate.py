@@ -30,7 +30,7 @@ from __future__ import annotations
 import numpy as np
 import scipy.linalg as sla
 
-from skewwind_ros.structure.aeroelastic import modal_load_matrix
+from skewwind_ros.structure.aeroelastic import load_projection, project_loads
 
 
 class ModalState:
@@ -147,13 +147,14 @@ class ModalIntegrator:
         self.modal, self.dt, self.method, self.hold = modal, float(dt), method, hold
         nm = modal.n_modes
         self.nm = nm
-        self._G = modal_load_matrix(modal)
+        self._Phi, self._L = load_projection(modal)  # Q = Phi^T (L f).ravel(), aeroelastic.project_loads
         self._shape_el = (modal.bridge.n_el, 6)
         self._shape_nodes = (modal.bridge.n_nodes, 6)
         self._pdt = np.dtype(projection_dtype)
         if self._pdt not in (np.dtype(np.float64), np.dtype(np.float32)):
             raise ValueError(f"projection_dtype must be float64 or float32, got {projection_dtype!r}")
-        self._GT = np.ascontiguousarray(self._G.T, dtype=self._pdt)
+        self._Phi_p = self._Phi if self._pdt == np.float64 else self._Phi.astype(self._pdt)
+        self._Lf = np.empty(self._shape_el, dtype=self._pdt)  # work array of step's L f
         self._shape_modal = (nm,)
         self._build(K_extra, C_extra)
         self.reset(q0, qd0, force0)
@@ -222,7 +223,7 @@ class ModalIntegrator:
         ``(..., n_nodes, 6)`` loads (Gs)."""
         f = np.asarray(force, dtype=float)
         if f.shape[-2:] == self._shape_el and f.ndim >= 2:
-            out = f.reshape(*f.shape[:-2], -1) @ self._G
+            out = project_loads(self._Phi, self._L, f)
         elif f.shape[-2:] == self._shape_nodes and f.ndim >= 2:
             out = f.reshape(*f.shape[:-2], -1) @ self.modal.phi_dof
         elif f.shape[-1:] == (self.nm,):
@@ -248,7 +249,7 @@ class ModalIntegrator:
         """
         f = np.asarray(force, dtype=float)
         if f.shape == self._shape_el:
-            fm = self._GT @ f.ravel().astype(self._pdt, copy=False)
+            fm = project_loads(self._Phi_p, self._L, f, out=self._Lf)
             if fm.dtype != np.float64:
                 fm = fm.astype(np.float64)
         elif f.shape == self._shape_modal:

@@ -15,7 +15,7 @@ from pathlib import Path
 import numpy as np
 
 import skewwind_ros.structure as structure_pkg
-from skewwind_ros.structure.aeroelastic import modal_aero_matrices, modal_forces
+from skewwind_ros.structure.aeroelastic import load_projection, modal_aero_matrices, modal_forces
 from skewwind_ros.structure.bridge import resolve_bridge_path
 from skewwind_ros.structure.integrate import ModalIntegrator
 from skewwind_ros.structure.modal import modal_model
@@ -108,8 +108,10 @@ class StructureStage:
         ids = {s.id for s in layout.sensors}
         sens = [s for s in layout.bridge.sensors if s.id in ids]
         self.sset = SensorSet(self.modal, sens)
-        self.phi_mid = np.ascontiguousarray(self.modal.phi_mid)  # (E, 6, nm)
-        self._phi_mid2 = self.phi_mid.reshape(-1, self.n_modes)  # (6E, nm): the motion in one product
+        # (6E, nm): the motion in one product, with the matrix the integrator projects the loads through
+        # (structure.aeroelastic.load_projection: one matrix per step in cache, not two)
+        self._phi_mid2 = load_projection(self.modal)[0]
+        self.phi_mid = self._phi_mid2.reshape(-1, 6, self.n_modes)  # (E, 6, nm)
         self._qq = np.empty((self.n_modes, 2))                    # [q, q'] of the motion's step
         self.phi_nodes = self.modal.phi                          # (N, 6, nm)
         self.mean_disp = self.sset.response(self.q_mean, frame="Gs")  # (S, 3)
