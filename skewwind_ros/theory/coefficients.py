@@ -251,9 +251,9 @@ class CoefficientTable:
             u = (theta - t[j]) / self._ht[j]
         return i, j, s, u
 
-    def _eval(self, beta, theta, derivatives: bool, chunk: int = 4096):
-        b = as_float("beta", beta)
-        t = as_float("theta", theta)
+    def _eval(self, beta, theta, derivatives: bool, chunk: int = 4096, checked: bool = True):
+        b = as_float("beta", beta) if checked else beta
+        t = as_float("theta", theta) if checked else theta
         if b.shape != t.shape:
             b, t = np.broadcast_arrays(b, t)
         shape = b.shape
@@ -299,6 +299,12 @@ class CoefficientTable:
     def __call__(self, beta, theta) -> np.ndarray:
         """C_Ls(beta, theta), ``(..., 6)`` (values only: faster than :meth:`partials`)."""
         return self._eval(beta, theta, False)[0]
+
+    def values_of(self, beta: np.ndarray, theta: np.ndarray) -> np.ndarray:
+        """:meth:`__call__` of angles known to be finite float arrays (no input conversion: for inner loops
+        such as :class:`~skewwind_ros.theory.forces_3d.Forces3D`, whose angles come out of ``arctan2``);
+        the same values and the same error for an inclination outside the table."""
+        return self._eval(beta, theta, False, checked=False)[0]
 
     # -- CSV ----------------------------------------------------------------------------------------------
     @classmethod

@@ -110,6 +110,8 @@ class Forces3D:
         if T.ndim != 3:
             raise ValueError(f"T_LsGw: expected shape (E, 3, 3), got {T.shape}")
         self.coeffs, self.T, self.E = coeffs, T, T.shape[0]
+        # the unchecked evaluation of a coefficient table (the angles of a block are finite by construction)
+        self._C_of = getattr(coeffs, "values_of", coeffs)
         self.U, self.B = positive("U", U), positive("B", B)
         self.rho, self.exact_rotation = float(rho), bool(exact_rotation)
         self._Ue = np.broadcast_to(self.U, (self.E,))
@@ -211,10 +213,8 @@ class Forces3D:
             V = np.einsum("...ij,...j->...i", Tm, V)
         x, y, z = V[..., 0], V[..., 1], V[..., 2]
         beta, theta = wind_angles_xyz(x, y, z)
-        C = self.coeffs(beta, theta)
-        q = x * x
-        q += y * y
-        q += z * z
+        C = self._C_of(beta, theta)
+        q = np.einsum("...i,...i->...", V, V)  # |U~~|^2
         f = C * q[..., None]
         f *= self._qBd  # in Lsd (or Ls)
         # back to X, both triplets (rows of g): g T_LsdLs = (T_LsLsd g^T)^T, then @ T_LsX = (T_XLs ...)^T

@@ -165,7 +165,12 @@ class LoadStage:
                               idx, np.arange(len(idx))) else idx)
                          for c, idx in zip(ae.coeffs, ae.groups)]
         # the motion with the table's leading axes (a broadcast inside Forces3D costs more than the product)
-        mb = m if m.ndim == a.ndim else np.broadcast_to(m, a.shape[:-2] + m.shape)
+        if m.ndim == a.ndim:
+            mb = m
+        elif a.shape[:-2] == (1,) * (a.ndim - 2):  # one step: a view with the leading axes of ones
+            mb = m.reshape(a.shape[:-2] + m.shape)
+        else:
+            mb = np.broadcast_to(m, a.shape[:-2] + m.shape)
         if len(self._f3d) == 1 and isinstance(self._f3d[0][1], slice):  # one section: no gather/scatter
             return self._f3d[0][0](a, motion=mb)
         f = np.empty(a.shape[:-1] + (6,))
