@@ -115,6 +115,10 @@ class StructureStage:
         self._qq = np.empty((self.n_modes, 2))                    # [q, q'] of the motion's step
         self.phi_nodes = self.modal.phi                          # (N, 6, nm)
         self.mean_disp = self.sset.response(self.q_mean, frame="Gs")  # (S, 3)
+        # the sensors' output matrices in Gs and in their own axes stacked (3S + 3S, nm): every sensor
+        # output of a block in one product (SensorSet.response's matrices, rows in its order)
+        self._S_all = np.ascontiguousarray(np.concatenate(
+            [self.sset.S_Gs.reshape(-1, self.n_modes), self.sset.S.reshape(-1, self.n_modes)]).T)
 
     @property
     def n_modes(self) -> int:
@@ -135,9 +139,12 @@ class StructureStage:
                 np.isfinite(q).all() and np.isfinite(qd).all() and np.isfinite(qdd).all()):
             return None
         nodes = _Lazy(self.phi_nodes, q)
-        acc_g = self.sset.response(qdd, frame="Gs")
-        acc_l = self.sset.response(qdd, frame="sensor")
-        dis = self.sset.response(q, frame="Gs") + self.mean_disp
+        # [qdd; q] (2n, nm) @ [S_Gs; S]^T: rows :n the accelerations (Gs, sensor axes), n: the displacements
+        n, S3 = q.shape[0], self._S_all.shape[1] // 2
+        R = np.concatenate([qdd, q]) @ self._S_all
+        acc_g = R[:n, :S3].reshape(n, -1, 3)
+        acc_l = R[:n, S3:].reshape(n, -1, 3)
+        dis = R[n:, :S3].reshape(n, -1, 3) + self.mean_disp
         qq = self._qq
         qq[:, 0] = q[-1]
         qq[:, 1] = qd[-1]
