@@ -145,3 +145,28 @@ def test_theory_matrices_are_the_jacobian_of_the_nonlinear_loads(approach):
         Jc[:, j] = (Q(z, e) - Q(z, -e)) / (2 * e[j])
     np.testing.assert_allclose(-Jk, Kae, rtol=2e-4, atol=2e-4 * np.abs(Kae).max())
     np.testing.assert_allclose(-Jc, Cae, rtol=2e-4, atol=2e-4 * np.abs(Cae).max())
+
+
+def test_load_projection_is_the_one_home_of_the_modal_forces(curved):
+    """The integrator's step, modal_forces and the explicit matrix G = L phi_mid give the same generalised
+    forces (the step and modal_forces bit for bit: one formula, project_loads; G to round-off)."""
+    from skewwind_ros.structure import ModalIntegrator
+    from skewwind_ros.structure.aeroelastic import load_projection, modal_load_matrix, project_loads
+
+    br = curved.bridge
+    rng = np.random.default_rng(4)
+    f = rng.normal(size=(br.n_el, 6)) * 1e3
+    Phi, L = load_projection(curved)
+    assert Phi.shape == (br.n_el * 6, curved.n_modes) and Phi.flags.c_contiguous
+    np.testing.assert_array_equal(Phi.reshape(br.n_el, 6, -1), curved.phi_mid)
+    Q = modal_forces(curved, f)
+    assert np.array_equal(project_loads(Phi, L, f), Q)
+    G = modal_load_matrix(curved)
+    np.testing.assert_allclose(f.ravel() @ G, Q, rtol=0, atol=1e-13 * np.abs(Q).max())
+    a, b = ModalIntegrator(curved, 0.05), ModalIntegrator(curved, 0.05)
+    for _ in range(3):
+        sa, sb = a.step(f), b.step(Q)
+    assert np.array_equal(sa.q, sb.q) and np.array_equal(sa.qdd, sb.qdd)
+    c = ModalIntegrator(curved, 0.05, projection_dtype=np.float32)  # the float32 projection still works
+    np.testing.assert_allclose(c.step(f).qdd, ModalIntegrator(curved, 0.05).step(f).qdd, rtol=1e-5,
+                               atol=1e-6 * np.abs(Q).max())

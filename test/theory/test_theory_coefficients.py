@@ -170,3 +170,16 @@ def test_theta_outside_hold_is_explicit_and_warns():
         held(0.3, 0.0)  # inside: no warning
     with pytest.raises(ValueError, match="theta_outside"):
         th.CoefficientTable(tab.beta, tab.theta, tab.values, theta_outside="clip")
+
+
+def test_values_of_is_the_checked_evaluation():
+    """values_of (no input conversion, Forces3D's inner loop) gives __call__'s values bit for bit, and the
+    same error for an inclination outside the table."""
+    tab = random_table(5)
+    rng = np.random.default_rng(2)
+    b = rng.uniform(-4, 4, 300)
+    t = rng.uniform(THETA_GRID[0], THETA_GRID[-1], 300)
+    assert np.array_equal(tab.values_of(b, t), tab(b, t))
+    assert np.array_equal(tab.values_of(b.reshape(3, 100), t.reshape(3, 100)), tab(b, t).reshape(3, 100, 6))
+    with pytest.raises(ValueError, match="outside the coefficient table"):
+        tab.values_of(b[:2], np.array([0.0, THETA_GRID[-1] + 0.1]))

@@ -212,3 +212,29 @@ def test_flutter_stage_background_resolve_keeps_last_margin_until_done(cfg, layo
             break
     assert after[-1][1]["U_cr_mps"] == 62.0
     st.close()
+
+
+@pytest.mark.parametrize("n", [1, 7])
+def test_structure_step_outputs_equal_their_definitions(cfg, layout, n):
+    """StructureStage.step's one-product outputs against their definitions: sensors = SensorSet.response of
+    the integrator's state (+ the mean displacement), the motion = the midpoint shapes times [q, q'] (to
+    round-off; single steps and blocks)."""
+    from skewwind_ros.twin.structure_stage import StructureStage
+
+    st = StructureStage(cfg.replace(aero_mode="nonlinear"), layout)
+    ref = StructureStage(cfg.replace(aero_mode="nonlinear"), layout)
+    rng = np.random.default_rng(5)
+    F = rng.normal(size=(n, layout.n_elements, 6)) * 500.0
+    out = st.step(F)
+    s = ref.integ.run(F) if n > 1 else ref.integ.step(F[0])
+    q, qd, qdd = (np.atleast_2d(x) for x in (s.q, s.qd, s.qdd))
+    tol = dict(rtol=0, atol=1e-13)
+    sc = np.abs(ref.sset.response(qdd, frame="Gs")).max()
+    np.testing.assert_allclose(out.sensors[..., :3] / sc, ref.sset.response(qdd, frame="Gs") / sc, **tol)
+    acc_l = ref.sset.response(qdd, frame="sensor")
+    np.testing.assert_allclose(out.sensor_accel_local / sc, acc_l / sc, **tol)
+    dis = ref.sset.response(q, frame="Gs") + ref.mean_disp
+    np.testing.assert_allclose(out.sensors[..., 3:] / np.abs(dis).max(), dis / np.abs(dis).max(), **tol)
+    m = np.concatenate([np.einsum("eai,i->ea", ref.modal.phi_mid, q[-1]),
+                        np.einsum("eai,i->ea", ref.modal.phi_mid, qd[-1])], axis=-1)
+    np.testing.assert_allclose(out.motion / np.abs(m).max(), m / np.abs(m).max(), **tol)
