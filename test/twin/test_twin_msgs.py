@@ -120,7 +120,7 @@ def test_local_table_reads_as_its_cloud_and_packs_to_the_same_bytes():
     a[0, 0, 0] = 99.0  # the producer reuses its array: the handed-over table keeps the published values
     assert got[0, 0, 0] != 99.0
     assert msgs.ns_from_stamp(lt.header.stamp) == 1_500_000_001 and (lt.height, lt.width) == (3, 5)
-    assert serialize_message(lt.to_cloud()) == serialize_message(ref)
+    assert lt.to_cloud() == ref  # field by field (serialized bytes carry uninitialised CDR padding)
 
 
 @pytest.mark.parametrize(("kw", "match"), [
@@ -174,7 +174,7 @@ def test_intra_publish_table_hands_over_arrays_and_packs_only_for_outside_subscr
     assert [msgs.ns_from_stamp(m.header.stamp) for m in got] == [7, 8]
     assert np.array_equal(msgs.cloud_to_table(got[1], fields, 2, "bridge"), a + 1)
     assert len(mw.sent) == 1
-    assert serialize_message(mw.sent[0]) == serialize_message(msgs.table_to_cloud(a + 1, fields, 8, "bridge"))
+    assert mw.sent[0] == msgs.table_to_cloud(a + 1, fields, 8, "bridge")  # field by field, not padding bytes
     plain = Pub()  # not composed: a plain publisher gets the PointCloud2
     intra.publish_table(plain, FORCE_TOPIC, a, 9, "bridge")
-    assert serialize_message(plain.sent[0]) == serialize_message(msgs.table_to_cloud(a, fields, 9, "bridge"))
+    assert plain.sent[0] == msgs.table_to_cloud(a, fields, 9, "bridge")
