@@ -291,3 +291,14 @@ def test_colcon_style_install_layout(tmp_path):
         for f in (ROOT / folder).rglob("*"):
             if f.is_file():
                 assert (prefix / "share" / "skewwind_ros" / f.relative_to(ROOT)).exists(), f
+
+
+def test_bag_nodes_start_without_the_twin():
+    """The recorder and replay nodes never build a twin: their start-up does not import the twin package
+    (numpy's and rclpy's imports only; the twin's scipy.optimize and flutter stage cost ~0.55 CPU s more for
+    every recorder and replay process, measured in BENCHMARKS.md ``## test suite``)."""
+    code = ("import sys, skewwind_ros.nodes.recorder, skewwind_ros.nodes.replay\n"
+            "print(sorted(m for m in sys.modules if m.startswith(('skewwind_ros.twin', 'scipy'))))")
+    out = subprocess.run([sys.executable, "-c", code], check=True, capture_output=True, text=True,
+                         cwd=ROOT).stdout
+    assert out.strip() == "[]", out

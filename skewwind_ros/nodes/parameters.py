@@ -42,7 +42,6 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 
 from skewwind_ros.configkit import ConfigError, check_keys, did_you_mean, load_yaml, share_path
-from skewwind_ros.twin import load_twin_config
 
 #: the parameter file of the parameters every twin node has (section ``/**``)
 COMMON = "common"
@@ -373,6 +372,10 @@ def describe(classes: Sequence[type]) -> list[ParamDoc]:
         defaults: dict[str, Any] = {}
         me: dict[str, Any] = {}
         if kind is not None and isinstance(kind.default, str):  # a twin node: defaults from its files
+            # the recorder and replay nodes import this module and never build a twin
+            # lazy: the twin package (scipy.optimize, flutter: ~0.55 CPU s) only for a twin node's --help
+            from skewwind_ros.twin import load_twin_config
+
             try:
                 defaults = node_defaults(kind.default)
                 me = {"self": SimpleNamespace(cfg=load_twin_config(None))}  # the default configuration
