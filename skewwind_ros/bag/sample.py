@@ -87,7 +87,8 @@ def generate_sample_bag(out: str | os.PathLike[str], *, config: str | os.PathLik
                         duration_s: float = 600.0, spinup_s: float | None = None, rate_hz: float = 5.0,
                         seed: int = 1, noise: Mapping[str, float] | None = None,
                         start_utc: str = "2026-01-01T00:00:00Z", overwrite: bool = False,
-                        progress: Callable[[int, int], None] | None = None) -> dict[str, Any]:
+                        progress: Callable[[int, int], None] | None = None,
+                        zstd_level: int = 19) -> dict[str, Any]:
     """Run the twin and write the sample bag (see module docstring); returns the parameters written.
 
     Parameters
@@ -106,6 +107,10 @@ def generate_sample_bag(out: str | os.PathLike[str], *, config: str | os.PathLik
         Seed of the turbulence and of the sensor noise.
     noise : mapping, optional
         Noise standard deviations per sensor kind (default :data:`DEFAULT_NOISE`).
+    zstd_level : int
+        zstd level of the chunks (1..22). The default 19 keeps the shipped bag small enough to commit and
+        costs most of the writing time (~3.7 CPU s per 4 MiB chunk); the messages are the same bytes at any
+        level, so a bag that is only read back (a test's, a benchmark's) can take a fast level such as 3.
     """
     cfg_path = Path(config) if config is not None else default_config_path()
     cfg = load_twin_config(cfg_path)
@@ -137,9 +142,10 @@ def generate_sample_bag(out: str | os.PathLike[str], *, config: str | os.PathLik
     }
     prov = provenance(config=cfg_path.read_text(), seed=seed, bridge_id=L.bridge.id,
                       generator="skewwind sample_bag", sample_parameters=params)
-    # small enough to commit: big chunks, strong zstd (message indexes stay: the rosbags reader needs them)
+    # small enough to commit: big chunks, strong zstd by default (message indexes stay: the rosbags reader
+    # needs them)
     w = BagWriter(out, metadata=prov, overwrite=overwrite, chunk_interval_s=None, chunk_size=4 << 20,
-                  zstd_level=19)
+                  zstd_level=zstd_level)
     desc = description(cfg, L)
     desc["synthetic"] = {"noise_std": nz, "seed": int(seed), "note": "measured = twin + Gaussian noise"}
     w.add_topic(DESCRIPTION_TOPIC, "std_msgs/msg/String", qos=[{"durability": "transient_local",

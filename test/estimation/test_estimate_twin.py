@@ -162,7 +162,9 @@ def sample_bag(tmp_path_factory):
     from skewwind_ros.bag.sample import generate_sample_bag  # lazy: needs rclpy (skipped without it)
 
     out = tmp_path_factory.mktemp("est") / "bag"
-    generate_sample_bag(out, duration_s=300.0, spinup_s=150.0, rate_hz=5.0, seed=3)
+    # zstd level 3, not the shipped bag's 19: the same messages, written in 2.9 instead of 13 CPU s (the
+    # level only sets how small the file is; these tests read the bag back)
+    generate_sample_bag(out, duration_s=300.0, spinup_s=150.0, rate_hz=5.0, seed=3, zstd_level=3)
     return out
 
 
