@@ -17,7 +17,10 @@ the caller then falls back to ``rclpy.serialization.deserialize_message`` or rej
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 import struct
+
+import numpy as np
 
 _HEAD = struct.Struct("<iII")
 _VEC = struct.Struct("<ddd")
@@ -59,3 +62,90 @@ def stamped_vector(data: bytes, type_name: str) -> tuple[float, float, float, fl
         raise ValueError(f"{type_name} CDR of {len(data)} bytes is truncated")
     x, y, z = _VEC.unpack_from(data, pos)
     return sec + nsec * 1e-9, x, y, z
+
+
+#: bytes from the vector's start to the end of the message, per type (Imu: linear_acceleration and its
+#: covariance, the message's last fields)
+_TAIL = {"geometry_msgs/msg/Vector3Stamped": 24, "geometry_msgs/msg/PointStamped": 24,
+         "sensor_msgs/msg/Imu": _IMU_ACCEL + 8 * (3 + 9)}
+
+
+def stamped_rows(datas: Sequence[bytes], type_name: str
+                 ) -> tuple[np.ndarray, np.ndarray, np.ndarray | None, np.ndarray, np.ndarray]:
+    """Stamps, 3-vectors and frame ids of many serialized messages of one type at once (no message objects).
+
+    Parameters
+    ----------
+    datas : sequence of bytes
+        CDR of each message (a bag's records, rclpy ``raw=True``), in arrival order.
+    type_name : str
+        One of :data:`VECTOR_OFFSET` (``Vector3Stamped``, ``PointStamped``, ``Imu``).
+
+    Returns
+    -------
+    t_ns : (m,) int64
+        Header stamps [ns].
+    vec : (m, 3) float
+        The vector (``Imu``: ``linear_acceleration`` [m/s^2]).
+    cov : (m, 3) float or None
+        ``Imu``: the diagonal of ``linear_acceleration_covariance`` (< 0: the axis is not measured); None
+        for the other types.
+    frame : (m,) object
+        ``header.frame_id`` of each message.
+    bad : (k,) int
+        Indices of messages this reader cannot read in place (another encapsulation, an inconsistent
+        length or frame id, a frame id that is not NUL-free UTF-8, a nanosecond field >= 1e9): their rows
+        are zeros and their frame ``None``; the caller deserializes them (and meets the error there).
+
+    Messages of one length are read in one :func:`numpy.frombuffer` (a topic's frame id, hence its length,
+    is normally constant); the values are the bytes rclpy's deserialization reads, bit for bit.
+    """
+    off = VECTOR_OFFSET.get(type_name)
+    if off is None:
+        raise ValueError(f"no direct CDR reader for {type_name!r}")
+    tail = _TAIL[type_name]
+    m = len(datas)
+    t_ns = np.zeros(m, np.int64)
+    vec = np.zeros((m, 3))
+    cov = np.zeros((m, 3)) if type_name == "sensor_msgs/msg/Imu" else None
+    frame = np.full(m, None, dtype=object)
+    lens = np.fromiter(map(len, datas), np.int64, m)
+    bad: list[np.ndarray] = []
+    for L in np.unique(lens):
+        idx = np.flatnonzero(lens == L)
+        body = int(L) - 4 - tail  # aligned start of the first float64 field, after the 4-byte header
+        if body < 16 or body % 8:
+            bad.append(idx)
+            continue
+        A = np.frombuffer(b"".join([datas[k] for k in idx]), np.uint8).reshape(len(idx), int(L))
+        n = A[:, 12:16].copy().view("<u4")[:, 0].astype(np.int64)
+        nsec = A[:, 8:12].copy().view("<u4")[:, 0].astype(np.int64)
+        ok = (A[:, 0] == 0) & (A[:, 1] == 1) & (n >= 1) & (((12 + n + 7) & ~7) == body) \
+            & (nsec < 1_000_000_000)
+        ok[ok] = A[np.flatnonzero(ok), 15 + n[ok]] == 0  # the frame id's NUL
+        # frame ids: each distinct (length, bytes up to the body) once; not NUL-free UTF-8 -> not read here
+        keys = np.ascontiguousarray(A[:, 12:4 + body]).view(np.dtype((np.void, body - 8)))[:, 0]
+        uniq, inv = np.unique(keys[ok], return_inverse=True)
+        names = []
+        for u in uniq:
+            raw = bytes(u)[4:4 + int.from_bytes(bytes(u)[:4], "little") - 1]
+            try:
+                names.append(None if b"\0" in raw else raw.decode("utf-8"))
+            except UnicodeDecodeError:
+                names.append(None)
+        sel = np.flatnonzero(ok)
+        fr = np.array(names, dtype=object)[inv.ravel()] if len(sel) else np.zeros(0, object)
+        unread = np.equal(fr, None)
+        ok[sel[unread]] = False
+        fr = fr[~unread]
+        bad.append(idx[~ok])
+        g, A = idx[ok], A[ok]
+        if not len(g):
+            continue
+        frame[g] = fr
+        t_ns[g] = A[:, 4:8].copy().view("<i4")[:, 0].astype(np.int64) * 1_000_000_000 + nsec[ok]
+        p = 4 + body + off
+        vec[g] = A[:, p:p + 24].copy().view("<f8")
+        if cov is not None:
+            cov[g] = A[:, p + 24:p + 96].copy().view("<f8")[:, [0, 4, 8]]
+    return t_ns, vec, cov, frame, np.concatenate(bad) if bad else np.zeros(0, int)

@@ -50,7 +50,7 @@ from skewwind_ros.contract import (
     SENSORS_TOPIC,
     sensor_topic,
 )
-from skewwind_ros.dashboard.cdr import VECTOR_OFFSET
+from skewwind_ros.dashboard.cdr import stamped_rows
 from skewwind_ros.identification.tracker import ModalTracker, ReferenceModes, TrackerConfig
 from skewwind_ros.msgs import DiagnosticArray, Imu, PointCloud2, String, Vector3Stamped, qos
 from skewwind_ros.nodes.parameters import param
@@ -67,12 +67,6 @@ MAX_PENDING = 3
 
 
 # ------------------------------------------------------------------------ batched Imu ingestion (CDR)
-#: Imu CDR after the body's aligned start (dashboard/cdr.py): linear_acceleration (3 f64), then its
-#: covariance (9 f64), the message's last field
-_ACC_OFF = VECTOR_OFFSET["sensor_msgs/msg/Imu"]
-_IMU_TAIL = _ACC_OFF + 8 * (3 + 9)
-
-
 def imu_rows(datas: list[bytes]) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """Stamps and linear accelerations of many serialized ``sensor_msgs/Imu`` at once (no message objects).
 
@@ -93,36 +87,11 @@ def imu_rows(datas: list[bytes]) -> tuple[np.ndarray, np.ndarray, np.ndarray, np
         Indices of messages this reader cannot read in place (another encapsulation, an inconsistent
         length or frame id, a nanosecond field >= 1e9): their rows are zeros, the caller deserializes them.
 
-    Messages of one length are read in one :func:`numpy.frombuffer` (layout:
-    :mod:`skewwind_ros.dashboard.cdr`; a topic's frame id, hence its length, is normally constant).
+    The reader is :func:`skewwind_ros.dashboard.cdr.stamped_rows` (one :func:`numpy.frombuffer` per message
+    length; a topic's frame id, hence its length, is normally constant).
     """
-    m = len(datas)
-    t_ns = np.zeros(m, np.int64)
-    acc = np.zeros((m, 3))
-    cov = np.zeros((m, 3))
-    lens = np.fromiter(map(len, datas), np.int64, m)
-    bad: list[np.ndarray] = []
-    for L in np.unique(lens):
-        idx = np.flatnonzero(lens == L)
-        body = int(L) - 4 - _IMU_TAIL  # aligned start of the first float64 field, after the 4-byte header
-        if body < 16 or body % 8:
-            bad.append(idx)
-            continue
-        A = np.frombuffer(b"".join([datas[k] for k in idx]), np.uint8).reshape(len(idx), int(L))
-        n = A[:, 12:16].copy().view("<u4")[:, 0].astype(np.int64)
-        nsec = A[:, 8:12].copy().view("<u4")[:, 0].astype(np.int64)
-        ok = (A[:, 0] == 0) & (A[:, 1] == 1) & (n >= 1) & (((12 + n + 7) & ~7) == body) \
-            & (nsec < 1_000_000_000)
-        ok[ok] = A[np.flatnonzero(ok), 15 + n[ok]] == 0  # the frame id's NUL
-        bad.append(idx[~ok])
-        g, A = idx[ok], A[ok]
-        if not len(g):
-            continue
-        t_ns[g] = A[:, 4:8].copy().view("<i4")[:, 0].astype(np.int64) * 1_000_000_000 + nsec[ok]
-        p = 4 + body + _ACC_OFF
-        acc[g] = A[:, p:p + 24].copy().view("<f8")
-        cov[g] = A[:, p + 24:p + 96].copy().view("<f8")[:, [0, 4, 8]]
-    return t_ns, acc, cov, np.concatenate(bad) if bad else np.zeros(0, int)
+    t_ns, acc, cov, _frame, bad = stamped_rows(datas, "sensor_msgs/msg/Imu")
+    return t_ns, acc, cov, bad
 
 
 def guard_batch(guard: StampGuard, t_ns: np.ndarray, health, item: str, now_ns: int | None) -> np.ndarray:
