@@ -5,9 +5,8 @@ from __future__ import annotations
 import json
 import math
 from pathlib import Path
-import subprocess
-import sys
 
+from cli_helpers import cli_in_process
 import numpy as np
 import pytest
 
@@ -159,12 +158,12 @@ def test_bad_sidecars_and_data_are_named(tmp_path):
 
 @pytest.mark.skipif(not BERG_NPZ.exists(), reason="Bergsoysund field recording not available")
 @pytest.mark.timeout(120)
-def test_bergsoysund_recording(tmp_path):
-    """The real recording: one live sensor and the two dead ones (6S, 6N: NaN throughout)."""
+def test_bergsoysund_recording(tmp_path, capsys):
+    """The real recording: one live sensor and the two dead ones (6S, 6N: NaN throughout). import and
+    validate run in this process (their ``main``: what they compute is the test)."""
     out = tmp_path / "berg"
-    res = subprocess.run([sys.executable, "-m", "skewwind_ros.cli.main", "import", str(BERG_NPZ), "-o",
-                          str(out), "--utc-offset-hours", "1", "--sensors", "3N", "6S", "6N", "--json"],
-                         capture_output=True, text=True, timeout=120)
+    res = cli_in_process(["import", BERG_NPZ, "-o", out, "--utc-offset-hours", "1", "--sensors", "3N", "6S",
+                          "6N", "--json"], capsys)
     assert res.returncode == 0, res.stderr
     assert "%" in res.stderr  # progress display
     rep = json.loads(res.stdout)
@@ -196,9 +195,8 @@ def test_bergsoysund_recording(tmp_path):
     with AnyReader([out]) as ar:
         assert sum(1 for _ in ar.messages()) == rep["messages"]
     # identification only (no anemometers, no predictions): FDD peaks of the real pontoon accelerations
-    val = subprocess.run([sys.executable, "-m", "skewwind_ros.cli.main", "validate", str(out), "-o",
-                          str(tmp_path / "val"), "--n-id", "4", "--fmax-id", "2.0", "--json"],
-                         capture_output=True, text=True, timeout=120)
+    val = cli_in_process(["validate", out, "-o", tmp_path / "val", "--n-id", "4", "--fmax-id", "2.0",
+                          "--json"], capsys)
     assert val.returncode == 0, val.stderr
     summ = json.loads(val.stdout)
     assert summ["predictions"] == "none" and summ["channels_compared"] == 0

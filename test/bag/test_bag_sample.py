@@ -5,9 +5,8 @@ from __future__ import annotations
 import json
 import math
 from pathlib import Path
-import subprocess
-import sys
 
+from cli_helpers import cli_in_process
 import numpy as np
 import pytest
 
@@ -88,11 +87,9 @@ def test_known_answer_std_ratio_coherence_and_frequencies(series):
 
 
 @pytest.mark.timeout(120)
-def test_validate_cli_on_the_sample_bag(tmp_path):
+def test_validate_cli_on_the_sample_bag(tmp_path, capsys):
     out = tmp_path / "val"
-    res = subprocess.run([sys.executable, "-m", "skewwind_ros.cli.main", "validate", str(SAMPLE), "-o",
-                          str(out), "--max-plots", "2", "--json"], capture_output=True, text=True,
-                         timeout=120)
+    res = cli_in_process(["validate", SAMPLE, "-o", out, "--max-plots", "2", "--json"], capsys)
     assert res.returncode == 0, res.stderr
     summ = json.loads(res.stdout)
     assert summ["predictions"] == "recorded" and summ["channels_compared"] == 39
@@ -105,14 +102,12 @@ def test_validate_cli_on_the_sample_bag(tmp_path):
 
 
 @pytest.mark.timeout(180)
-def test_validate_cli_drives_the_in_process_twin(tmp_path):
+def test_validate_cli_drives_the_in_process_twin(tmp_path, capsys):
     """--predictions twin: the twin runs on the bag's anemometer samples and predicts every sensor."""
     pytest.importorskip("skewwind_ros.twin")
     out = tmp_path / "val"
-    res = subprocess.run([sys.executable, "-m", "skewwind_ros.cli.main", "validate", str(SAMPLE),
-                          "--predictions", "twin", "--duration-s", "30", "--spinup-s", "5",
-                          "--max-plots", "1", "-o", str(out), "--json"], capture_output=True, text=True,
-                         timeout=170)
+    res = cli_in_process(["validate", SAMPLE, "--predictions", "twin", "--duration-s", "30", "--spinup-s",
+                          "5", "--max-plots", "1", "-o", out, "--json"], capsys)
     assert res.returncode == 0, res.stderr[-3000:]
     assert "twin step" in res.stderr
     rep = json.loads((out / "report.json").read_text())
@@ -131,7 +126,7 @@ def test_validate_cli_drives_the_in_process_twin(tmp_path):
 
 
 @pytest.mark.timeout(120)
-def test_validate_reports_the_bag_loss(tmp_path):
+def test_validate_reports_the_bag_loss(tmp_path, capsys):
     """A sample bag cut inside its file: validate analyses what is intact and says what was lost, with the
     same account as the reader (exact here: metadata.yaml declares every topic's count)."""
     import shutil
@@ -143,9 +138,7 @@ def test_validate_reports_the_bag_loss(tmp_path):
     f = bad / "sample_0.mcap"
     f.write_bytes(f.read_bytes()[: int(f.stat().st_size * 0.7)])
     truth = BagReader(bad).report.loss
-    res = subprocess.run([sys.executable, "-m", "skewwind_ros.cli.main", "validate", str(bad), "-o",
-                          str(tmp_path / "val"), "--max-plots", "1"], capture_output=True, text=True,
-                         timeout=110)
+    res = cli_in_process(["validate", bad, "-o", tmp_path / "val", "--max-plots", "1"], capsys)
     assert res.returncode == 0, res.stderr
     assert truth.exact and truth.lost > 0
     assert f"bag: lost: {truth.lost} messages (exact, from metadata.yaml)" in res.stdout

@@ -9,6 +9,7 @@ from pathlib import Path
 import subprocess
 import sys
 
+from cli_helpers import cli_in_process
 import pytest
 
 BERG_NPZ = Path(__file__).resolve().parents[2].parent / "shared" / "data" / "bergsoysund" / \
@@ -18,17 +19,17 @@ CLI = [sys.executable, "-m", "skewwind_ros.cli.main"]
 
 @pytest.mark.skipif(not BERG_NPZ.exists(), reason="the Bergsoysund recording is not beside the checkout")
 @pytest.mark.timeout(900)
-def test_leave_one_out_on_the_bergsoysund_recording(tmp_path):
+def test_leave_one_out_on_the_bergsoysund_recording(tmp_path, capsys):
+    """import and the two estimates in this process (what they compute is the test); the refusal's exit 2
+    from a real process."""
     pytest.importorskip("rclpy")
     bag = tmp_path / "berg"
-    imp = subprocess.run([*CLI, "import", str(BERG_NPZ), "-o", str(bag), "--utc-offset-hours", "1"],
-                         capture_output=True, text=True, timeout=300)
+    imp = cli_in_process(["import", BERG_NPZ, "-o", bag, "--utc-offset-hours", "1"], capsys)
     assert imp.returncode == 0, imp.stderr
     for variant in (["--variant", "buffeting"], ["--variant", "unknown-input", "--tau-s", "100"]):
         out = tmp_path / variant[1]
-        r = subprocess.run([*CLI, "estimate", str(bag), "--bridge", "bergsoysund", "--n-modes", "20",
-                            "--hold-out", "s3N", "--no-plots", "-o", str(out), *variant],
-                           capture_output=True, text=True, timeout=600)
+        r = cli_in_process(["estimate", bag, "--bridge", "bergsoysund", "--n-modes", "20", "--hold-out",
+                            "s3N", "--no-plots", "-o", out, *variant], capsys)
         assert r.returncode == 0, r.stderr
         summ = json.loads((out / "estimate.json").read_text())
         assert summ["load_rule"] == "flat" and summ["load_scale"] > 0  # no wind: the level is fitted

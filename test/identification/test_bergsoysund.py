@@ -10,6 +10,7 @@ import shlex
 import subprocess
 import sys
 
+from cli_helpers import cli_in_process
 import numpy as np
 from proc_helpers import LineProc
 import pytest
@@ -61,14 +62,16 @@ def _recorder(env, out, regex) -> LineProc:
                     "the checkout in CI)")
 @pytest.mark.ros
 @pytest.mark.timeout(1200)
-def test_import_replay_validate_oma_with_no_remaps(ros_env, tmp_path):
+def test_import_replay_validate_oma_with_no_remaps(ros_env, tmp_path, capsys, monkeypatch):
+    """import, validate, oma and calibrate run in this process (the commands' ``main``: what they compute
+    is the test, not their process); replay and the recorder are processes on the test's ROS domain."""
     side = json.loads(BERG_NPZ.with_suffix(".json").read_text())
     n = side["n_samples"]
     sensors = sorted({c["sensor"] for c in side["channels"]})
     dead = {c["sensor"] for c in side["channels"] if c["n_nan"] == n}
     assert any(s[0].isdigit() for s in sensors)  # the case of the issue: names no ROS token may have
     bag = tmp_path / "berg"
-    imp = _cli("import", BERG_NPZ, "-o", bag, "--utc-offset-hours", "1", "--json")
+    imp = cli_in_process(["import", BERG_NPZ, "-o", bag, "--utc-offset-hours", "1", "--json"], capsys)
     assert imp.returncode == 0, imp.stderr
     rep = json.loads(imp.stdout)
     live = [s for s in sensors if s not in dead]
@@ -102,7 +105,8 @@ def test_import_replay_validate_oma_with_no_remaps(ros_env, tmp_path):
     np.testing.assert_array_equal(got_z, z["acc_2S_z"])
 
     # validate the replayed recording: FDD frequencies of the pontoons
-    val = _cli("validate", got, "-o", tmp_path / "val", "--n-id", "4", "--fmax-id", "2.0", "--json")
+    val = cli_in_process(["validate", got, "-o", tmp_path / "val", "--n-id", "4", "--fmax-id", "2.0",
+                          "--json"], capsys)
     assert val.returncode == 0, val.stderr
     summ = json.loads(val.stdout)
     assert len(summ["identified_hz"]) == 4 and all(0 < f <= 2.0 for f in summ["identified_hz"])
@@ -111,8 +115,9 @@ def test_import_replay_validate_oma_with_no_remaps(ros_env, tmp_path):
     demo = readme_demo()
     assert [c[0] for c in demo] == ["import", "oma", "calibrate", "validate"]
     done = {}
+    monkeypatch.chdir(tmp_path)  # the demo's relative output folders
     for cmd in demo[1:]:
-        done[cmd[0]] = r = _cli(*cmd, cwd=tmp_path)
+        done[cmd[0]] = r = cli_in_process(cmd, capsys)
         assert r.returncode == 0, f"skewwind {shlex.join(cmd)}:\n{r.stdout}\n{r.stderr}"
 
     # oma of the imported bag: the dead sensors are named, never a mode from them
