@@ -11,6 +11,7 @@ Imported by name (``from cli_helpers import cli_in_process``): test/ is on ``sys
 from __future__ import annotations
 
 from collections.abc import Sequence
+import os
 import subprocess
 from typing import Any
 
@@ -22,6 +23,13 @@ def cli_in_process(args: Sequence[Any], capsys) -> subprocess.CompletedProcess:
 
     argv = [str(a) for a in args]
     capsys.readouterr()  # what the test printed before is not the command's
-    code = main(argv)
+    debug = os.environ.get("SKEWWIND_DEBUG")
+    try:
+        code = main(argv)
+    finally:  # --debug sets it for the command's own child processes: not for the rest of the session
+        if debug is None:
+            os.environ.pop("SKEWWIND_DEBUG", None)
+        else:
+            os.environ["SKEWWIND_DEBUG"] = debug
     out, err = capsys.readouterr()
     return subprocess.CompletedProcess(["skewwind", *argv], code, out, err)

@@ -47,7 +47,10 @@ FLUTTER_TAIL_WAIT_S = 60.0  # at most this long after the last step for the flut
 class Progress:
     """One-line progress display: simulated time, real-time factor, ETA."""
 
-    def __init__(self, cfg: TwinConfig, n_total: int, stream=sys.stderr):
+    def __init__(self, cfg: TwinConfig, n_total: int, stream=None):
+        # sys.stderr when drawn, not when this module was imported (a caller that replaced it, e.g. a
+        # test capturing main()'s output, gets the display)
+        stream = sys.stderr if stream is None else stream
         self.cfg, self.n_total, self.stream = cfg, n_total, stream
         self.t0 = time.monotonic()
         self.last = 0.0
@@ -312,7 +315,8 @@ def summary(rec: RunRecord, cfg: TwinConfig, std_accuracy: float = TARGET_REL_ER
     return out
 
 
-def print_summary(sm: dict, cfg: TwinConfig, file=sys.stdout) -> None:
+def print_summary(sm: dict, cfg: TwinConfig, file=None) -> None:
+    file = sys.stdout if file is None else file  # the stdout of the call, not of the import (as Progress)
     p = lambda *a: print(*a, file=file)  # noqa: E731
     p("")
     p(f"== skewwind twin: {cfg.bridge}, {cfg.aero.mode} {cfg.aero.model} aero, "

@@ -7,6 +7,7 @@ import os
 import subprocess
 import sys
 
+from cli_helpers import cli_in_process
 import pytest
 
 
@@ -39,11 +40,11 @@ def test_run_lockstep_short_storm(ros_env, tmp_path):
 
 
 @pytest.mark.timeout(120)
-def test_run_in_process_matches_the_summary_layout(tmp_path):
+def test_run_in_process_matches_the_summary_layout(tmp_path, capsys):
+    """(``skewwind run`` in this test's process too: the summary is the test, not the process.)"""
     out = tmp_path / "c"
-    env = dict(os.environ)
-    r = _run(["--in-process", "--duration", "10", "--spinup", "0", "--out", str(out), "--seed", "3"], env,
-             110)
+    r = cli_in_process(["run", "--in-process", "--duration", "10", "--spinup", "0", "--out", out, "--seed",
+                        "3"], capsys)
     assert r.returncode == 0, r.stderr[-3000:]
     sm = json.loads((out / "summary.json").read_text())
     assert sm["mode"] == "in-process" and sm["duration_s"] == pytest.approx(10.0)
@@ -56,9 +57,10 @@ def test_run_rejects_bad_options(tmp_path):
 
 
 @pytest.mark.timeout(120)
-def test_run_composed_is_a_deprecated_alias_of_in_process(tmp_path):
+def test_run_composed_is_a_deprecated_alias_of_in_process(tmp_path, capsys):
+    """(in this test's process: the notice and the mode are the test, not the process)"""
     out = tmp_path / "c"
-    r = _run(["--composed", "--duration", "2", "--spinup", "0", "--out", str(out)], dict(os.environ), 110)
+    r = cli_in_process(["run", "--composed", "--duration", "2", "--spinup", "0", "--out", out], capsys)
     assert r.returncode == 0, r.stderr[-3000:]
     notice = [ln for ln in r.stderr.splitlines() if "deprecated" in ln]
     assert notice == ["skewwind run: --composed is deprecated, use --in-process"]
