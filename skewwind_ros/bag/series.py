@@ -1,8 +1,10 @@
 """Bag -> time series: the sensor topics of docs/topics.md as numpy arrays, and onto a uniform grid.
 
 Measured topics ``/skewwind/{anemometer,accelerometer,gnss}/<id>`` and predicted topics
-``/skewwind/predicted/{accelerometer,gnss}/<id>`` are decoded (rclpy CDR) into per-sensor arrays stamped by
-their header stamps. An Imu axis whose ``linear_acceleration_covariance`` diagonal entry is -1 ("not
+``/skewwind/predicted/{accelerometer,gnss}/<id>`` are decoded into per-sensor arrays stamped by their header
+stamps: read in place from their CDR bytes (:func:`skewwind_ros.dashboard.cdr.stamped_rows`, the values
+rclpy's deserialization gives, bit for bit), rclpy (or the recorded definitions) for a record it cannot
+read in place. An Imu axis whose ``linear_acceleration_covariance`` diagonal entry is -1 ("not
 measured", as :mod:`skewwind_ros.bag.import_field` writes for uniaxial sensors) becomes NaN.
 
 Public names: :class:`Series`, :class:`BagSeries`, :func:`read_series`, :func:`to_grid`.
