@@ -64,6 +64,7 @@ from skewwind_ros import msgs
 from skewwind_ros.bag.metadata import provenance
 from skewwind_ros.bag.writer import BagWriter
 from skewwind_ros.contract import DESCRIPTION_TOPIC, ros_names, sensor_topic
+from skewwind_ros.dashboard.cdr import stamped_records
 from skewwind_ros.msgs import qos
 
 __all__ = ["load_sidecar", "load_table", "import_field", "ImportReport", "wind_vector_enu", "UNITS",
@@ -420,6 +421,20 @@ def _message(kind: str, sid: str, v: np.ndarray, measured: np.ndarray, t_ns: int
     return msgs.vector3_stamped(v, t_ns, "enu")
 
 
+def _records(kind: str, sid: str, v: np.ndarray, measured: np.ndarray, stamps: np.ndarray
+             ) -> np.ndarray | None:
+    """Every sample of one sensor serialized at once (n, bytes): :func:`_message`'s bytes, written in place
+    into one serialized message (:func:`skewwind_ros.dashboard.cdr.stamped_records`; ~6x less CPU than a
+    message object each); None where a stamp is outside what that writes (then each message is built, and
+    refused, as before)."""
+    typ = _TYPES[kind]
+    try:
+        return stamped_records(serialize_message(_message(kind, sid, np.zeros(3), measured, 0)), typ,
+                               stamps, v)
+    except ValueError:
+        return None
+
+
 def _write_samples(w: BagWriter, series: Mapping[str, tuple[str, np.ndarray, np.ndarray, np.ndarray]],
                    groups: Mapping[str, SensorChannels], stamps: np.ndarray, rep: ImportReport,
                    progress: Any) -> None:
@@ -432,13 +447,16 @@ def _write_samples(w: BagWriter, series: Mapping[str, tuple[str, np.ndarray, np.
         rep.topics[topic] = 0
     n = len(stamps)
     total, done = n * len(ids), 0
+    records = {sid: _records(groups[sid].kind, sid, series[sid][1], series[sid][2], stamps) for sid, _ in ids}
     for k in range(n):
         tk = int(stamps[k])
         for sid, cid in ids:
             topic, v, measured, bad = series[sid]
             if bad[k]:
                 continue
-            w.write(cid, serialize_message(_message(groups[sid].kind, sid, v[k], measured, tk)), tk)
+            rec = records[sid]
+            w.write(cid, rec[k].tobytes() if rec is not None else
+                    serialize_message(_message(groups[sid].kind, sid, v[k], measured, tk)), tk)
             rep.topics[topic] += 1
         done += len(ids)
         if progress is not None and (k % 2000 == 0 or k == n - 1):

@@ -13,6 +13,10 @@ relative to the byte after the 4-byte encapsulation header)::
 
 Anything else (big-endian encapsulation, truncated bytes, implausible string length) raises ValueError;
 the caller then falls back to ``rclpy.serialization.deserialize_message`` or rejects the input.
+
+Batches: :func:`stamped_rows` reads many records of one type at once (the modal tracker's ingestion and
+:func:`skewwind_ros.bag.series.read_series`); :func:`stamped_records` writes many from one serialized
+template (``skewwind import``), byte for byte what rclpy serializes (its padding bytes zero).
 """
 
 from __future__ import annotations
@@ -149,3 +153,47 @@ def stamped_rows(datas: Sequence[bytes], type_name: str
         if cov is not None:
             cov[g] = A[:, p + 24:p + 96].copy().view("<f8")[:, [0, 4, 8]]
     return t_ns, vec, cov, frame, np.concatenate(bad) if bad else np.zeros(0, int)
+
+
+def stamped_records(template: bytes, type_name: str, t_ns: np.ndarray, vec: np.ndarray) -> np.ndarray:
+    """Many serialized messages at once from one serialized ``template``: its bytes with each row's stamp and
+    3-vector written in place (the inverse of :func:`stamped_rows`; the writer's side of a recording).
+
+    Parameters
+    ----------
+    template : bytes
+        A message of ``type_name`` serialized by rclpy, with the frame id and every other field the records
+        keep (an Imu's covariances); its stamp and vector are replaced.
+    type_name : str
+        One of :data:`VECTOR_OFFSET`.
+    t_ns : (n,) int
+        Header stamps [ns], in [0, 2**31 s) (the int32 seconds of ``builtin_interfaces/Time``).
+    vec : (n, 3) float
+        The vectors (``Imu``: ``linear_acceleration``).
+
+    Returns
+    -------
+    (n, len(template)) uint8
+        Row ``k`` is, byte for byte, what rclpy serializes for the template with stamp ``t_ns[k]`` and
+        vector ``vec[k]``.
+
+    Raises
+    ------
+    ValueError
+        A template this module cannot read in place, or a stamp outside the range.
+    """
+    _t, _v, _c, _f, bad = stamped_rows([template], type_name)
+    if len(bad):
+        raise ValueError(f"template is not a {type_name} this reader can read in place")
+    t = np.asarray(t_ns, np.int64)
+    if t.size and (t.min() < 0 or t.max() >= 2**31 * 1_000_000_000):
+        raise ValueError("stamps must be in [0, 2**31 s)")
+    body = (12 + int.from_bytes(template[12:16], "little") + 7) & ~7
+    tmpl = np.frombuffer(template, np.uint8).copy()
+    tmpl[16 + int.from_bytes(template[12:16], "little"):4 + body] = 0  # CDR padding: zeros (rclpy may leave
+    out = np.tile(tmpl, (len(t), 1))                                  # whatever its buffer held there)
+    out[:, 4:8] = (t // 1_000_000_000).astype("<i4").view(np.uint8).reshape(-1, 4)
+    out[:, 8:12] = (t % 1_000_000_000).astype("<u4").view(np.uint8).reshape(-1, 4)
+    p = 4 + body + VECTOR_OFFSET[type_name]
+    out[:, p:p + 24] = np.ascontiguousarray(vec, "<f8").view(np.uint8).reshape(-1, 24)
+    return out

@@ -47,3 +47,51 @@ def test_bad_bytes_are_refused():
     imu = serialization.serialize_message(sm.imu_from_accel([1.0, 2.0, 3.0], 5, "S1"))
     with pytest.raises(ValueError, match="truncated"):
         stamped_vector(imu[:200], "sensor_msgs/msg/Imu")
+
+
+_TYPE = {"v3": ("geometry_msgs/msg/Vector3Stamped", sm.vector3_stamped),
+         "point": ("geometry_msgs/msg/PointStamped", sm.point_stamped),
+         "imu": ("sensor_msgs/msg/Imu", sm.imu_from_accel)}
+
+
+@settings(max_examples=100, deadline=None)
+@given(st.lists(st.tuples(st.tuples(finite, finite, finite), t_ns), min_size=1, max_size=6), frame,
+       st.sampled_from(sorted(_TYPE)))
+def test_records_written_in_place_deserialize_to_the_messages(rows, frame_id, kind):
+    """stamped_records (the importer's writer): each row deserializes (rclpy) to the message built with that
+    stamp and vector, the template's other fields kept (an Imu's unmeasured axis); stamped_rows reads it
+    back."""
+    import numpy as np
+
+    from skewwind_ros.dashboard.cdr import stamped_records, stamped_rows
+
+    type_name, build = _TYPE[kind]
+
+    def message(v, t):
+        m = build(v, t, frame_id)
+        if kind == "imu":
+            m.linear_acceleration_covariance[4] = -1.0
+        return m
+
+    recs = stamped_records(serialization.serialize_message(message([7.0, 8.0, 9.0], 123)), type_name,
+                           np.array([t for _v, t in rows]), np.array([v for v, _t in rows]))
+    cls = type(message([0.0, 0.0, 0.0], 0))
+    for (v, t), r in zip(rows, recs):
+        assert serialization.deserialize_message(r.tobytes(), cls) == message(v, t)
+    t, vec, _cov, fr, bad = stamped_rows([r.tobytes() for r in recs], type_name)
+    assert not len(bad) and list(t) == [t for _v, t in rows] and list(fr) == [frame_id] * len(rows)
+    assert [tuple(x) for x in vec] == [v for v, _t in rows]
+
+
+def test_records_refuse_what_they_cannot_write():
+    import numpy as np
+
+    from skewwind_ros.dashboard.cdr import stamped_records
+
+    tmpl = serialization.serialize_message(sm.vector3_stamped([1.0, 2.0, 3.0], 5, "enu"))
+    with pytest.raises(ValueError, match="stamps must be in"):
+        stamped_records(tmpl, "geometry_msgs/msg/Vector3Stamped", np.array([-1]), np.zeros((1, 3)))
+    with pytest.raises(ValueError, match="stamps must be in"):
+        stamped_records(tmpl, "geometry_msgs/msg/Vector3Stamped", np.array([2**31 * 10**9]), np.zeros((1, 3)))
+    with pytest.raises(ValueError, match="template"):
+        stamped_records(tmpl[:-8], "geometry_msgs/msg/Vector3Stamped", np.array([1]), np.zeros((1, 3)))
