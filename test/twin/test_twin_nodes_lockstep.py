@@ -62,6 +62,7 @@ def _run_pipeline(ros_env, tmp_path, cfg_path, n_total, aero_mode, composed=Fals
         spin_until(ex, lambda: len(got["imu"]) >= n_total // every and len(got["desc"]) > 0
                    and len(got["flutter"]) >= n_total // 20, 60.0)
         assert ok, "pipeline did not deliver all steps:\n" + log.getvalue()[-4000:]
+        got["log"] = log.getvalue()[-4000:]  # for the messages below (a CI run once got no flutter status)
     return got
 
 
@@ -93,7 +94,7 @@ def test_lockstep_nodes_equal_in_process_twin(ros_env, tmp_path, aero_mode, comp
     imu = np.array([got["imu"][k * cfg.dt_ns] for k in range(0, n_total, every)])
     assert np.allclose(imu, ref.sensors[::every, j, :3] @ T, rtol=0, atol=1e-12)
     # flutter status once per simulated second, NaN-free, the same as in process
-    assert len(got["flutter"]) == n_total // 20
+    assert len(got["flutter"]) == n_total // 20, got["log"]
     st = got["flutter"][-1].status[0]
     vals = {kv.key: kv.value for kv in st.values}
     assert st.name == FLUTTER_STATUS_NAME and "nan" not in " ".join(vals.values()).lower()
