@@ -10,6 +10,7 @@ divergence to 1e-10. Independent truth for the table evaluation: scipy's own PCH
 
 import numpy as np
 import pytest
+from qep_cases import random_qep  # test/flutter helper
 from scipy.interpolate import PchipInterpolator
 
 from skewwind_ros import theory
@@ -27,7 +28,7 @@ from skewwind_ros.flutter.bridge import (
     select_modes,
 )
 from skewwind_ros.flutter.derivatives import NAMES, force_power, stacked_derivatives
-from skewwind_ros.flutter.model import SectionModel, qep_newton, quadratic_eig
+from skewwind_ros.flutter.model import SectionModel, qep_newton
 from skewwind_ros.flutter.sweep import direction_sweep
 
 REL = 1e-8
@@ -155,14 +156,7 @@ def test_qep_newton_rate_carries_the_convergence_constant_and_keeps_the_answer()
     different start are the same eigenpairs (to the tolerance), and the constant is written back."""
     rng = np.random.default_rng(5)
     n, m = 6, 4
-    A = rng.normal(size=(m, n, n))
-    M = A @ np.swapaxes(A, 1, 2) + n * np.eye(n)
-    C = 0.1 * rng.normal(size=(m, n, n))
-    K = rng.normal(size=(m, n, n)) + 5 * n * np.eye(n)
-    s, X = quadratic_eig(M, C, K)
-    j = np.argmax(s.imag, axis=1)
-    ar = np.arange(m)
-    s_true, x_true = s[ar, j], X[ar, :, j]
+    M, C, K, s_true, x_true = random_qep(rng, n, m)
     rate = np.full(m, np.nan)
     s1, x1, ok1 = qep_newton(M, C, K, s_true * (1 + 1e-2), x_true, tol=1e-12, rate=rate)
     assert ok1.all() and np.all(np.isfinite(rate)) and np.all(rate > 0)

@@ -2,25 +2,19 @@
 
 import numpy as np
 import pytest
+from qep_cases import random_qep  # test/flutter helper
 
 from skewwind_ros.bench.flutter import suspension_bridge_12
 from skewwind_ros.flutter import FlatPlateDerivatives
 from skewwind_ros.flutter import pk as pk_mod
 from skewwind_ros.flutter.bridge import DerivativeSE, critical_speed_bridge
-from skewwind_ros.flutter.model import qep_newton, quadratic_eig
+from skewwind_ros.flutter.model import qep_newton
 
 
 def test_qep_newton_finds_the_eigenpair_near_its_start():
     rng = np.random.default_rng(3)
     n, m = 6, 5
-    A = rng.normal(size=(m, n, n))
-    M = A @ np.swapaxes(A, 1, 2) + n * np.eye(n)
-    C = 0.1 * rng.normal(size=(m, n, n))
-    K = rng.normal(size=(m, n, n)) + 5 * n * np.eye(n)
-    s, X = quadratic_eig(M, C, K)
-    j = np.argmax(s.imag, axis=1)  # one eigenpair per problem
-    ar = np.arange(m)
-    s_true, x_true = s[ar, j], X[ar, :, j]
+    M, C, K, s_true, x_true = random_qep(rng, n, m)
     s0 = s_true * (1 + 0.01 * (1 + 1j))  # 1 % off
     x0 = x_true + 0.05 * rng.normal(size=(m, n))
     sn, xn, ok = qep_newton(M, C, K, s0, x0, tol=1e-13)
