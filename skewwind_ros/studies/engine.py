@@ -432,12 +432,15 @@ class _WorkerWatch(logging.Filter):
     stimulus, :data:`_LOSS_REASON`) and filters the scheduler's logger:
     after a loss, its ``ERROR Couldn't gather keys: {...: 'processing'}`` (the client asked for a batch the
     lost worker held; the client reschedules it, and a batch that cannot be computed still reaches the study
-    as that batch's error) is the same event told again and dropped."""
+    as that batch's error) is the same event told again and dropped. The scheduler can log it before it
+    removes the worker (the client's gather meets the broken connection first): such a record is held until
+    a loss explains it, and logged at :meth:`detach` if none did (nothing is hidden)."""
 
     def __init__(self, stream=None):
         super().__init__()
         self.stream, self.closing, self.lost = stream, False, 0
         self._logger = None
+        self._held: list[logging.LogRecord] = []  # gather errors no loss has explained yet
 
     def attach(self, scheduler) -> None:
         from distributed.diagnostics.plugin import SchedulerPlugin  # lazy: Dask only on clusters
@@ -457,19 +460,27 @@ class _WorkerWatch(logging.Filter):
     def detach(self) -> None:
         if self._logger is not None:
             self._logger.removeFilter(self)
+            for rec in self._held:  # not explained by a lost worker: logged as they came
+                self._logger.handle(rec)
+            self._held.clear()
             self._logger = None
 
     def removed(self, worker: str, stimulus_id: str | None) -> None:
         if self.closing:
             return
         self.lost += 1
+        self._held.clear()  # the gather errors logged before this removal told the same loss
         why = (stimulus_id or "").rstrip("0123456789.-")
         why = _LOSS_REASON.get(why, why or "reason unknown")
         print(f"study: worker {worker} lost ({why}); its batches are computed again on the other workers",
               file=self.stream or sys.stderr, flush=True)
 
     def filter(self, record: logging.LogRecord) -> bool:
-        return not (self.lost and str(record.msg).startswith("Couldn't gather keys"))
+        if not str(record.msg).startswith("Couldn't gather keys"):
+            return True
+        if not self.lost:
+            self._held.append(record)  # perhaps a loss the scheduler has not registered yet
+        return False
 
 
 def _compute_while(alive: Callable[[], bool], payload: dict, todo: list, size: int, write: _Writer) -> int:

@@ -633,3 +633,32 @@ def test_cli_full_disk_is_one_line_and_exit_2(tmp_path, capsys, monkeypatch):
     assert main(["study", "run", str(f), "--serial", "--store", str(tmp_path / "s.store")]) == 2
     err = [ln for ln in capsys.readouterr().err.splitlines() if ln.strip() and not ln.startswith("  ")]
     assert len(err) == 1 and "No space left on device" in err[0] and "rerun to resume" in err[0], err
+
+
+@pytest.mark.parametrize("lost", [True, False])
+def test_a_gather_error_before_the_loss_is_held_until_the_loss_explains_it(lost):
+    """The scheduler may log "Couldn't gather keys" before it removes the killed worker (CI: the quiet-kill
+    test printed it): the record is held; the loss drops it; with no loss it is logged at detach."""
+    import io
+    import logging
+
+    from skewwind_ros.studies.engine import _WorkerWatch
+
+    logger = logging.getLogger("distributed.scheduler")
+    got: list[str] = []
+    h = logging.Handler()
+    h.emit = lambda rec: got.append(rec.getMessage())
+    logger.addHandler(h)
+    try:
+        w = _WorkerWatch(stream=io.StringIO())
+        w._logger = logger
+        logger.addFilter(w)
+        logger.error("Couldn't gather keys: {'batch-1': 'memory'}")
+        assert got == []  # held
+        if lost:
+            w.removed("tcp://127.0.0.1:1", "handle-worker-cleanup-1.5")
+            assert "lost" in w.stream.getvalue()
+        w.detach()
+        assert got == ([] if lost else ["Couldn't gather keys: {'batch-1': 'memory'}"])
+    finally:
+        logger.removeHandler(h)
